@@ -1,0 +1,28 @@
+# srbm: `python -m srbm maneuver=spin_jump height=1.2` (see README.md).
+defaults:
+  - /schema/config@_here_
+  - robot: cassie
+  - maneuver: spin_jump
+  - constraints:            # paper §IV-C, one term each; drop one with ~constraints=<name>... or edit this list
+      - leg_length
+      - leg_cone
+      - friction_cone
+      - max_force
+      - max_yank
+      - angular_velocity
+      - footstep
+      - mode_duration
+  - solver: ipopt
+  - _self_
+
+task: solve     # solve | library | rollout | train | eval
+seed: 0
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/${task}/${now:%Y-%m-%d}/${now:%H-%M-%S}_${maneuver.name}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}

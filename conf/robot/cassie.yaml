@@ -1,0 +1,24 @@
+# Cassie as a single rigid body (paper §III) plus the limits of the transferability
+# constraints (§IV-C). Mass and inertia: `python -m srbm.cassie_model` reads them off the
+# MuJoCo model (../shared/models/cassie/cassie.xml, the simulator's standing pose); the test
+# tests/test_robot_params.py checks these numbers against that function.
+defaults:
+  - /schema/robot@_here_
+  - _self_
+
+mjcf: ${oc.env:SRBM_CASSIE_MJCF,null}   # path to cassie.xml; null -> MuJoCo Menagerie
+mass: 33.312              # kg, sum of body masses of cassie.xml
+inertia:                  # kg m^2 about the CoM, pelvis frame, standing pose (composite)
+  - [2.2325, 0.0, -0.3871]
+  - [0.0, 1.8745, 0.0]
+  - [-0.3871, 0.0, 0.8640]
+# off-sagittal products (|I_xy|, |I_yz| < 1.1e-3) set to 0: the model is left/right symmetric
+com_height: 0.8815        # m, CoM height in the simulator's standing pose
+gravity: 9.81             # m/s^2
+leg_length_max: 1.0       # L_max, m: CoM-to-foot with the leg near full extension (0.83 standing)
+leg_cone_deg: 40.0        # ψ = cos(40°): largest angle of the leg from the body z axis
+mu: 0.6                   # friction coefficient (below the 0.35-1.1 range's middle, conservative)
+force_max: 1000.0         # F_max, N per foot (about 3 body weights)
+yank_max: 15000.0         # Ḟ_max, N/s on F_z
+omega_max: 6.0            # ω_max, rad/s per body-frame component
+delta_min: 0.08           # δ_min, m: foot at least this far to its side of the CoM line

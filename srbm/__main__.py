@@ -1,0 +1,4 @@
+from srbm.app import main
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,144 @@
+"""Config schemas (dataclasses) registered once in Hydra's ConfigStore.
+
+Each YAML in ``conf/`` extends its schema explicitly (``defaults: [/schema/<group>/...]``), so a
+misspelt key or a wrong type fails while Hydra composes the config, with Hydra's one-line
+message, before anything is built. The schemas of constraint terms and maneuver kinds are the
+very dataclasses the builders take, so schema and builder cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, OmegaConf
+
+from srbm.to.constraints import CONSTRAINTS
+from srbm.to.maneuvers import SEGMENTS
+
+# Maneuver parameters that may be given at the top level (`python -m srbm height=1.2`).
+ALIASES = ("speed", "height", "angle", "yaw", "steps")
+
+
+@dataclass
+class RobotConfig:
+    mjcf: Optional[str] = None
+    mass: float = MISSING
+    inertia: list[list[float]] = MISSING
+    com_height: float = MISSING
+    gravity: float = 9.81
+    leg_length_max: float = MISSING
+    leg_cone_deg: float = MISSING
+    mu: float = MISSING
+    force_max: float = MISSING
+    yank_max: float = MISSING
+    omega_max: float = MISSING
+    delta_min: float = MISSING
+
+
+@dataclass
+class SolverConfig:
+    expand: bool = True
+    ipopt: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class OutputConfig:
+    recording: bool = True      # recording.rrd (Rerun)
+    plots: bool = True          # grf.png, states.png
+    verify: bool = True         # independent constraint re-check into summary.json
+
+
+@dataclass
+class SequenceConfig:
+    name: str = MISSING
+    kind: str = "sequence"
+    knots: int = 20
+    segments: list[Any] = field(default_factory=list)
+
+
+@dataclass
+class Config:
+    task: str = "solve"
+    seed: int = 0
+    speed: Optional[float] = None
+    height: Optional[float] = None
+    angle: Optional[float] = None
+    yaw: Optional[float] = None
+    steps: Optional[int] = None
+    robot: RobotConfig = MISSING
+    maneuver: Any = MISSING
+    constraints: dict[str, Any] = field(default_factory=dict)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    library: Any = None
+    env: Any = None
+    reward: Any = None
+    randomization: Any = None
+    train: Any = None
+    policy: Optional[str] = None
+    checkpoint: Optional[str] = None
+
+
+def maneuver_schema(kind: str, settings_cls) -> type:
+    """`name`, `kind` and `knots` in front of a maneuver kind's own settings."""
+    fields = [("name", str, MISSING), ("kind", str, field(default=kind)), ("knots", int, field(default=20))]
+    hints = typing.get_type_hints(settings_cls)
+    for f in dataclasses.fields(settings_cls):
+        default = f.default if f.default is not dataclasses.MISSING else dataclasses.MISSING
+        factory = f.default_factory if f.default_factory is not dataclasses.MISSING else dataclasses.MISSING
+        fields.append((f.name, hints[f.name], field(default=default) if factory is dataclasses.MISSING else field(default_factory=factory)))
+    return dataclasses.make_dataclass(f"{kind.title().replace('_', '')}ManeuverConfig", fields)
+
+
+def constraint_schema(name: str, term_cls) -> type:
+    fields = [("term", str, field(default=name))]
+    hints = typing.get_type_hints(term_cls)
+    for f in dataclasses.fields(term_cls):
+        fields.append((f.name, hints[f.name], field(default=f.default) if f.default is not dataclasses.MISSING else MISSING))
+    return dataclasses.make_dataclass(f"{term_cls.__name__}Config", fields)
+
+
+def param_resolver(name: str, default, *, _root_):
+    """`${param:height,1.2}`: the top-level alias when given, else the maneuver's default."""
+    value = _root_.get(name) if name in _root_ else None
+    return default if value is None else value
+
+
+_registered = False
+
+
+def register_configs() -> None:
+    global _registered
+    if _registered:
+        return
+    cs = ConfigStore.instance()
+    cs.store(group="schema", name="config", node=Config)
+    cs.store(group="schema", name="robot", node=RobotConfig)
+    cs.store(group="schema", name="solver", node=SolverConfig)
+    for kind, seg_cls in SEGMENTS.items():
+        cs.store(group="schema/maneuver", name=kind, node=maneuver_schema(kind, seg_cls.Settings))
+    cs.store(group="schema/maneuver", name="sequence", node=SequenceConfig)
+    for name, term_cls in CONSTRAINTS.items():
+        cs.store(group="schema/constraints", name=name, node=constraint_schema(name, term_cls))
+    _register_optional_schemas(cs)
+    if not OmegaConf.has_resolver("param"):
+        OmegaConf.register_new_resolver("param", param_resolver)
+    _registered = True
+
+
+def _register_optional_schemas(cs: ConfigStore) -> None:
+    """Schemas of the RL side, when those modules are present."""
+    for module, function in (("srbm.env.schema", "register_env_schemas"),
+                             ("srbm.lib.schema", "register_library_schemas"),
+                             ("srbm.rl.schema", "register_train_schemas")):
+        try:
+            mod = __import__(module, fromlist=[function])
+        except ModuleNotFoundError as exc:
+            if exc.name and module.startswith(exc.name):
+                continue
+            raise
+        getattr(mod, function)(cs)

@@ -1,0 +1,122 @@
+"""Dataclass schemas of the environment's config groups (``env``, ``reward``, ``randomization``).
+
+``register_env_schemas(cs)`` stores them under ``schema/env``, ``schema/reward`` and
+``schema/randomization``; each YAML of ``conf/env``, ``conf/reward`` and ``conf/randomization``
+extends its schema with ``defaults: [/schema/<group>/<name>@_here_, _self_]``, so a misspelt key
+fails while Hydra composes the config. The parameters of a term (``params``) are free-form here
+and are checked against the term function's signature when the environment is built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+MOTOR_NAMES = ["left-hip-roll", "left-hip-yaw", "left-hip-pitch", "left-knee", "left-foot",
+               "right-hip-roll", "right-hip-yaw", "right-hip-pitch", "right-knee", "right-foot"]
+
+
+# ---------------------------------------------------------------------- env
+@dataclass
+class RatesConfig:
+    sim_hz: float = 2000.0       # physics rate; must equal 1 / the model's timestep
+    policy_hz: float = 40.0      # policy rate; sim_hz / policy_hz substeps per policy step
+
+
+@dataclass
+class PDConfig:
+    # joint-space PD gains (N m / rad, N m s / rad) in MOTOR_NAMES order, and the scale that
+    # maps an action in [-1, 1] to a set-point offset (rad) around the nominal standing pose
+    kp: list[float] = MISSING
+    kd: list[float] = MISSING
+    action_scale: list[float] = MISSING
+
+
+@dataclass
+class TerminationConfig:
+    min_pelvis_height: float = 0.4   # m: pelvis origin below this -> "pelvis_low"
+    max_tilt: float = 0.8            # rad: pelvis z axis this far from vertical -> "tilted"
+    # floor contact with a geom of these bodies -> "fallen"
+    fall_contact_bodies: list[str] = field(default_factory=list)
+    max_joint_velocity: float = 1000.0   # rad/s or m/s on any dof -> "diverged"
+
+
+@dataclass
+class InitConfig:
+    random_phase: bool = True        # start the looped reference at a uniform random phase
+    velocity_fraction: float = 1.0   # start with this fraction of the reference CoM velocity
+    velocity_noise: float = 0.1      # m/s, uniform +- on each pelvis linear velocity component
+    angular_velocity_noise: float = 0.1  # rad/s, uniform +- on each body-frame component
+    tilt_noise: float = 0.05         # rad, uniform +- roll and pitch added to the reference's q
+    yaw_noise: float = 0.05          # rad, uniform +- yaw
+    joint_noise: float = 0.05        # rad, uniform +- on each joint in noisy_joints
+    noisy_joints: list[str] = field(default_factory=list)
+    ground_clearance: float = 0.0    # m between the lowest foot point and the floor
+
+
+@dataclass
+class ObservationConfig:
+    # foot point in the foot body's frame (the simulator's `left-foot-pt` site): the "estimated
+    # foot position" of the observation and the foot of the foot-position rewards
+    foot_point: list[float] = field(default_factory=lambda: [0.01965, 0.05375, 0.0])
+
+
+@dataclass
+class CommandConfig:
+    speed: Optional[float] = None                 # fixed commanded speed; null -> drawn
+    speed_range: Optional[list[float]] = None     # [lo, hi]; null -> provider.speed_range
+
+
+@dataclass
+class EnvConfig:
+    name: str = "cassie"
+    rates: RatesConfig = field(default_factory=RatesConfig)
+    pd: PDConfig = field(default_factory=PDConfig)
+    episode_steps: int = 250
+    termination: TerminationConfig = field(default_factory=TerminationConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    command: CommandConfig = field(default_factory=CommandConfig)
+    # reference clock: width (s) of the box filter that turns the reference's 0/1 contact
+    # schedule into the piecewise-linear clock of the clock reward
+    clock_smoothing: float = 0.05
+
+
+# ---------------------------------------------------------------------- reward
+@dataclass
+class RewardTermConfig:
+    func: str = MISSING             # name in srbm.env.rewards.REWARD_TERMS
+    weight: float = 0.0             # 0 -> the term is skipped
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RewardConfig:
+    name: str = MISSING
+    normalize: bool = True          # divide the weighted sum by the sum of |weights|
+    terms: dict[str, RewardTermConfig] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------- randomization
+@dataclass
+class EventTermConfig:
+    func: str = MISSING             # name in srbm.env.randomization.EVENT_TERMS
+    mode: str = "reset"             # startup (once per robot) | reset (every episode)
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RandomizationConfig:
+    name: str = MISSING
+    terms: dict[str, EventTermConfig] = field(default_factory=dict)
+
+
+def register_env_schemas(cs: ConfigStore) -> None:
+    """Store the schemas: ``schema/env/cassie``, ``schema/reward/reward``,
+    ``schema/randomization/randomization``."""
+    cs.store(group="schema/env", name="cassie", node=EnvConfig)
+    cs.store(group="schema/reward", name="reward", node=RewardConfig)
+    cs.store(group="schema/randomization", name="randomization", node=RandomizationConfig)

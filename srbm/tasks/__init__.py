@@ -1,0 +1,24 @@
+"""What `python -m srbm task=<name>` runs: a registry of task functions ``(cfg, out_dir) -> dict``."""
+
+from __future__ import annotations
+
+from srbm.registry import Registry
+
+TASKS: Registry = Registry("task")
+
+
+class ConfigError(ValueError):
+    """A problem with the user's config, reported as one line (no traceback)."""
+
+
+def load_tasks() -> None:
+    """Import the modules that register tasks (optional ones may be absent)."""
+    import importlib
+
+    for module in ("srbm.tasks.solve", "srbm.tasks.library", "srbm.tasks.rollout", "srbm.tasks.train"):
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name and module.startswith(exc.name):
+                continue
+            raise

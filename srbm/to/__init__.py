@@ -1,0 +1,1 @@
+"""Trajectory optimization of the single rigid-body model (paper sections III-IV)."""

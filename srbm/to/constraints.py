@@ -1,0 +1,189 @@
+"""The transferability constraints of paper §IV-C, one declared term each.
+
+A term is a dataclass whose fields are its parameters (the same dataclass is the config
+schema). ``apply`` adds its rows (or variable bounds) to a :class:`Transcription`;
+maneuver-independent re-checks on a solved trajectory live in :mod:`srbm.to.verify`, written
+separately on purpose.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from srbm.registry import Registry
+from srbm.to import quaternion as quat
+from srbm.to.transcription import FOOT_SIDE, Transcription
+
+CONSTRAINTS: Registry[type] = Registry("constraint term")
+
+
+def register(name: str):
+    def decorator(cls):
+        cls.term_name = name
+        return CONSTRAINTS.register(name)(cls)
+    return decorator
+
+
+@register("leg_length")
+@dataclass
+class LegLength:
+    """‖p_c − p_f‖ ≤ L_max for every stance foot at every knot (squared, smooth)."""
+
+    max: float
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        for mv, slot, foot in nlp.stance_knots():
+            rows = [ca.sumsqr(mv.get("p", k) - mv.foot(slot)) for k in range(mv.knots)]
+            nlp.add_at_most(f"leg_length[{mv.mode.name}]", ca.vertcat(*rows), self.max ** 2)
+
+
+@register("leg_cone")
+@dataclass
+class LegCone:
+    """ψ ≤ ẑ_body · (p_c − p_f)/‖p_c − p_f‖ with ψ = cos(half-angle of the cone)."""
+
+    max_angle_deg: float
+
+    @property
+    def psi(self) -> float:
+        return math.cos(math.radians(self.max_angle_deg))
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        for mv, slot, foot in nlp.stance_knots():
+            rows = []
+            for k in range(mv.knots):
+                leg = mv.get("p", k) - mv.foot(slot)
+                rows.append(ca.dot(quat.body_z_axis(mv.get("q", k)), leg) - self.psi * ca.norm_2(leg))
+            nlp.add_at_least(f"leg_cone[{mv.mode.name}]", ca.vertcat(*rows), 0.0)
+
+
+@register("friction_cone")
+@dataclass
+class FrictionCone:
+    """μ² F_z² ≥ F_x² + F_y² (F_z ≥ 0 is a variable bound of every stance force).
+
+    The paper prints μ F_z²; with μ the Coulomb coefficient the cone |F_t| ≤ μ F_z squares to
+    the form used here.
+    """
+
+    mu: float
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        for mv, slot, foot in nlp.stance_knots():
+            rows = []
+            for k in range(mv.knots):
+                f = mv.force_scaled(slot, k)
+                rows.append(self.mu ** 2 * f[2] ** 2 - f[0] ** 2 - f[1] ** 2)
+            nlp.add_at_least(f"friction_cone[{mv.mode.name}]", ca.vertcat(*rows), 0.0)
+
+
+@register("max_force")
+@dataclass
+class MaxForce:
+    """F_x² + F_y² + F_z² ≤ F_max² per foot."""
+
+    max: float
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        limit = (self.max / nlp.robot.weight) ** 2
+        for mv, slot, foot in nlp.stance_knots():
+            rows = [ca.sumsqr(mv.force_scaled(slot, k)) for k in range(mv.knots)]
+            nlp.add_at_most(f"max_force[{mv.mode.name}]", ca.vertcat(*rows), limit)
+
+
+@register("max_yank")
+@dataclass
+class MaxYank:
+    """|ΔF_z| ≤ Ḟ_max · h between consecutive knots (the force has no dynamics of its own).
+
+    With ``ramp_at_contact_changes`` the force of a foot that touches down (lifts off) is
+    also rate-limited against the zero force it had before (has after) -- our addition, so
+    that the GRF of the reference is continuous like an actuator's.
+    """
+
+    max: float
+    ramp_at_contact_changes: bool = True
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        w = nlp.robot.weight
+        for m, (mv, slot, foot) in enumerate(nlp.stance_knots()):
+            h = mv.step
+            rows = [(mv.force_scaled(slot, k + 1)[2] - mv.force_scaled(slot, k)[2]) * w - self.max * h
+                    for k in range(mv.knots - 1)]
+            rows += [(mv.force_scaled(slot, k)[2] - mv.force_scaled(slot, k + 1)[2]) * w - self.max * h
+                     for k in range(mv.knots - 1)]
+            idx = mv.index
+            if self.ramp_at_contact_changes:
+                before = nlp.vars[idx - 1].mode.feet if idx > 0 else None
+                after = nlp.vars[idx + 1].mode.feet if idx + 1 < len(nlp.vars) else None
+                if before is not None and foot not in before:
+                    rows.append(mv.force_scaled(slot, 0)[2] * w - self.max * h)
+                if after is not None and foot not in after:
+                    rows.append(mv.force_scaled(slot, mv.knots - 1)[2] * w - self.max * h)
+            nlp.add_at_most(f"max_yank[{idx}:{mv.mode.name}]", ca.vertcat(*rows), 0.0)
+
+
+@register("angular_velocity")
+@dataclass
+class AngularVelocity:
+    """|ω_i| ≤ ω_max for each body-frame component (variable bounds)."""
+
+    max: float
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        for m in range(len(nlp.vars)):
+            nlp.set_bounds(nlp.state_index(m, "w"), -self.max, self.max)
+
+
+@register("footstep")
+@dataclass
+class FootstepHalfPlanes:
+    """Each stance foot lies on its own side of the two lines drawn along the mode's
+    nominal heading through the CoM at touchdown and at liftoff, at least δ_min away."""
+
+    delta_min: float
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        for mv, slot, foot in nlp.stance_knots():
+            m = mv.index
+            lateral = ca.vertcat(-ca.sin(headings[m]), ca.cos(headings[m]))
+            rows = []
+            for k in (0, mv.knots - 1):
+                offset = mv.foot(slot)[:2] - mv.get("p", k)[:2]
+                rows.append(FOOT_SIDE[foot] * ca.dot(lateral, offset))
+            nlp.add_at_least(f"footstep[{m}:{mv.mode.name}]", ca.vertcat(*rows), self.delta_min)
+
+
+@register("mode_duration")
+@dataclass
+class ModeDuration:
+    """Loose bounds on every mode's duration, taken from the maneuver's mode table."""
+
+    scale: float = 1.0
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        for mv in nlp.vars:
+            lo, hi = mv.mode.duration
+            nlp.set_bounds(mv.slices()["T"], lo / self.scale, hi * self.scale)
+
+
+def build_terms(constraints_cfg) -> list:
+    """Instantiate the enabled terms of a config mapping ``name -> {term, **params}``."""
+    terms = []
+    for key, spec in constraints_cfg.items():
+        spec = dict(spec)
+        name = spec.pop("term", key)
+        cls = CONSTRAINTS.get(name)
+        try:
+            terms.append(cls(**spec))
+        except TypeError as exc:
+            raise ValueError(f"constraint {key!r}: {exc}") from None
+    return terms
+
+
+def headings_numeric(headings) -> np.ndarray:
+    return np.array([float(h) for h in headings])
