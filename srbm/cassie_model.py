@@ -94,17 +94,21 @@ def composite_rigid_body(model, qpos: np.ndarray | None = None) -> dict[str, np.
         inertia_world += r_body @ local @ r_body.T + masses[b] * (d @ d * np.eye(3) - np.outer(d, d))
     inertia_body = r_pelvis.T @ inertia_world @ r_pelvis
     return {"mass": total, "com": com, "inertia": 0.5 * (inertia_body + inertia_body.T),
-            "com_height": float(com[2] - _lowest_foot_height(model, data))}
+            "com_height": float(com[2])}
 
 
-def _lowest_foot_height(model, data) -> float:
-    """Height of the lowest point of the feet (ground reference for the standing CoM height)."""
-    import mujoco
+def main() -> None:
+    """`python -m srbm.cassie_model [PATH]`: print the numbers conf/robot/cassie.yaml uses."""
+    import sys
 
-    heights = []
-    for name in ("left-foot", "right-foot", "left_foot", "right_foot"):
-        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-        if b >= 0:
-            geoms = np.flatnonzero(model.geom_bodyid == b)
-            heights += [data.geom_xpos[g][2] for g in geoms] or [data.xpos[b][2]]
-    return float(min(heights)) if heights else 0.0
+    model = load_cassie_model(sys.argv[1] if len(sys.argv) > 1 else None)
+    body = composite_rigid_body(model)
+    np.set_printoptions(precision=4, suppress=True)
+    print(f"mass: {body['mass']:.3f}  # kg")
+    print("inertia (kg m^2, about the CoM, pelvis frame):")
+    print(body["inertia"])
+    print(f"com_height: {body['com'][2]:.4f}  # m, standing pose")
+
+
+if __name__ == "__main__":
+    main()

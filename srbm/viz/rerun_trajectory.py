@@ -177,15 +177,14 @@ def _send_feet_and_legs(rec, world, index, states) -> None:
     n = len(states["p"])
     feet = states["foot_pos"].reshape(n * 2, 3)
     contact = states["contact"].reshape(n * 2)
-    colors = np.array([_rgba(FOOT_COLORS[i % 2], 0.0 if c else 0.6) for i, c in enumerate(contact)],
-                      dtype=np.uint8).reshape(-1, 4)
-    rec.send_columns(f"{world}/feet", indexes=[index],
-                     columns=rr.Points3D.columns(positions=feet, colors=colors,
-                                                 radii=np.full(n * 2, 0.025)).partition([2] * n))
+    colors = np.array([_rgba(FOOT_COLORS[i % 2], whiten=0.0 if planted else 0.6)
+                       for i, planted in enumerate(contact)], dtype=np.uint8).reshape(-1, 4)
+    two_per_time = [2] * n
+    points = rr.Points3D.columns(positions=feet, colors=colors, radii=np.full(n * 2, 0.025))
+    rec.send_columns(f"{world}/feet", indexes=[index], columns=points.partition(two_per_time))
     strips = np.stack([np.repeat(states["p"], 2, axis=0), feet], axis=1)  # (2n, 2, 3)
-    rec.send_columns(f"{world}/legs", indexes=[index],
-                     columns=rr.LineStrips3D.columns(strips=strips, colors=colors,
-                                                     radii=np.full(n * 2, 0.005)).partition([2] * n))
+    legs = rr.LineStrips3D.columns(strips=strips, colors=colors, radii=np.full(n * 2, 0.005))
+    rec.send_columns(f"{world}/legs", indexes=[index], columns=legs.partition(two_per_time))
 
 
 def _send_grf_arrows(rec, world, index, states, force_scale: float) -> None:
@@ -195,7 +194,8 @@ def _send_grf_arrows(rec, world, index, states, force_scale: float) -> None:
     origins = states["foot_pos"][contact].reshape(-1, 3)
     vectors = (states["foot_force"][contact] * force_scale).reshape(-1, 3)
     foot_of_arrow = np.nonzero(contact)[1]
-    colors = np.array([_rgba(FOOT_COLORS[f]) for f in foot_of_arrow], dtype=np.uint8).reshape(-1, 4)
+    colors = np.array([_rgba(FOOT_COLORS[f]) for f in foot_of_arrow],
+                      dtype=np.uint8).reshape(-1, 4)
     columns = rr.Arrows3D.columns(origins=origins, vectors=vectors, colors=colors,
                                   radii=np.full(len(origins), 0.012))
     rec.send_columns(f"{world}/grf", indexes=[index], columns=columns.partition(per_time))
@@ -214,8 +214,9 @@ def _send_grf_series(rec, entity, traj, timeline, color, label) -> None:
     for foot, foot_name in enumerate(FOOT_NAMES):
         for axis, axis_name in enumerate(AXIS_NAMES):
             path = f"{entity}/grf/{foot_name}/{axis_name}"
-            rec.log(path, _series_style(color or AXIS_COLORS[axis], 2.0, f"{prefix}{foot_name} {axis_name}"),
-                    static=True)
+            style = _series_style(color or AXIS_COLORS[axis], 2.0,
+                                  f"{prefix}{foot_name} {axis_name}")
+            rec.log(path, style, static=True)
             rec.send_columns(path, indexes=[index],
                              columns=rr.Scalars.columns(scalars=traj.foot_force[:, foot, axis]))
         path = f"{entity}/grf/{foot_name}/contact"

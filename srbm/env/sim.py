@@ -1,0 +1,238 @@
+"""A batch of Cassie simulations (one ``MjModel`` copy and ``MjData`` per robot) in one process.
+
+Each robot owns its model copy, so dynamics randomization can change its masses, damping and
+friction without touching the others; :attr:`BatchedCassie.base` keeps the defaults. A policy
+step sets the PD set-points and runs ``mj_step`` ``substeps[i]`` times in one call (the PD
+servo runs inside MuJoCo at the simulation rate, see :mod:`srbm.env.robot`). After stepping,
+positions, CoM quantities and body velocities are refreshed for the current state
+(``mj_kinematics``, ``mj_comPos``, ``mj_comVel``, ``mj_subtreeVel``) and read into arrays over
+the batch (:class:`StepState`), which the observation, the rewards and the terminations use.
+
+A robot whose simulation diverges (an exception, a MuJoCo warning such as a bad ``qacc``, a
+non-finite or huge ``qpos``/``qvel``) is flagged; its state is then reset to the nominal pose so
+that reading it stays finite until the environment resets the episode.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from srbm.env import quat
+from srbm.env.robot import CassieLayout, configure_pd, foot_rest_offset, lowest_point, nominal_qpos
+
+
+@dataclass
+class StepState:
+    """What the observation, rewards and terminations see, batched over N robots (world frame
+    unless named otherwise)."""
+
+    qpos: np.ndarray            # (N, nq)
+    qvel: np.ndarray            # (N, nv)
+    pelvis_pos: np.ndarray      # (N, 3)
+    pelvis_quat: np.ndarray     # (N, 4) w, x, y, z, body -> world
+    pelvis_rot: np.ndarray      # (N, 3, 3)
+    pelvis_angvel: np.ndarray   # (N, 3) body frame
+    com: np.ndarray             # (N, 3) whole-robot CoM
+    com_vel: np.ndarray         # (N, 3)
+    angmom: np.ndarray          # (N, 3) angular momentum about the CoM, world frame
+    foot_pos: np.ndarray        # (N, 2, 3) foot points, left / right
+    foot_vel: np.ndarray        # (N, 2, 3) velocity of the foot points
+    foot_quat: np.ndarray       # (N, 2, 4) foot body orientations
+    foot_force: np.ndarray      # (N, 2) magnitude of the floor's contact force on each foot
+    foot_height: np.ndarray     # (N, 2) foot point height above its height when standing flat
+    fall_contact: np.ndarray    # (N,) a fall-contact body touches the floor
+    motor_torque: np.ndarray    # (N, 10) joint-space motor torques of the last substep
+    # filled in by the environment
+    action: np.ndarray | None = None          # (N, 10) in [-1, 1]
+    prev_action: np.ndarray | None = None     # (N, 10)
+    speed: np.ndarray | None = None           # (N,) commanded speed
+    time: np.ndarray | None = None            # (N,) seconds since the episode started
+    ref: dict[str, np.ndarray] = field(default_factory=dict)   # reference at the current time
+    joint_dof: dict[str, int] = field(default_factory=dict)
+    foot_quat_nominal: np.ndarray | None = None   # (2, 4) foot orientations standing, heading +x
+
+
+class BatchedCassie:
+    def __init__(self, model, layout: CassieLayout, num: int, *, kp, kd, substeps: int,
+                 foot_point, fall_contact_bodies=(), max_joint_velocity: float = 1e3) -> None:
+        model = copy.deepcopy(model)
+        configure_pd(model, layout, kp, kd)
+        self.base = model
+        self.layout = layout
+        self.num = int(num)
+        self.models = [copy.deepcopy(model) for _ in range(self.num)]
+        self.datas = [mujoco.MjData(m) for m in self.models]
+        self.base_substeps = int(substeps)
+        self.substeps = np.full(self.num, self.base_substeps, dtype=int)
+        self.foot_point = np.asarray(foot_point, float)
+        self.rest_offset = foot_rest_offset(model, layout, self.foot_point)
+        self.max_joint_velocity = float(max_joint_velocity)
+        self.nominal_qpos = nominal_qpos(model)
+        self.nominal_motor = self.nominal_qpos[layout.motor_qpos].copy()
+
+        # geom -> foot (0 / 1) or -1; geoms whose floor contact means "fallen"
+        self._foot_of_geom = np.full(model.ngeom, -1, dtype=int)
+        for f, geoms in enumerate(layout.foot_geoms):
+            self._foot_of_geom[geoms] = f
+        fall_bodies = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in fall_contact_bodies]
+        if any(b < 0 for b in fall_bodies):
+            bad = [n for n, b in zip(fall_contact_bodies, fall_bodies) if b < 0]
+            raise KeyError(f"unknown fall-contact bodies {bad}")
+        self._fall_geom = np.isin(model.geom_bodyid, fall_bodies)
+        self._sel = np.concatenate([[layout.pelvis_body], layout.foot_body])
+        self._act = layout.motor_actuator
+        self._act_is_range = bool(np.array_equal(self._act, np.arange(10)) and model.nu == 10)
+        self._warnings = np.zeros(self.num, dtype=np.int64)
+        self._force = np.zeros(6)
+
+        # foot orientations in the nominal standing pose with the pelvis level, heading +x
+        data = mujoco.MjData(model)
+        data.qpos[:] = self.nominal_qpos
+        data.qpos[layout.pelvis_qpos_quat] = [1, 0, 0, 0]
+        mujoco.mj_kinematics(model, data)
+        self.foot_quat_nominal = data.xquat[layout.foot_body].copy()
+
+        n, nq, nv = self.num, model.nq, model.nv
+        self._qpos = np.zeros((n, nq))
+        self._qvel = np.zeros((n, nv))
+        self._xpos = np.zeros((n, 3, 3))
+        self._xmat = np.zeros((n, 3, 9))
+        self._xquat = np.zeros((n, 3, 4))
+        self._com = np.zeros((n, 3))
+        self._comvel = np.zeros((n, 3))
+        self._angmom = np.zeros((n, 3))
+        self._cvel = np.zeros((n, 2, 6))
+        self._foot_force = np.zeros((n, 2))
+        self._fall = np.zeros(n, dtype=bool)
+        self._torque = np.zeros((n, 10))
+
+    # ------------------------------------------------------------------ control
+    def ctrl_for(self, targets: np.ndarray) -> np.ndarray:
+        """Actuator controls (position-servo inputs) for joint set-points (N, 10)."""
+        return targets * self.layout.gear
+
+    def step(self, targets: np.ndarray) -> np.ndarray:
+        """Advance every robot by one policy step towards the set-points ``targets`` (N, 10).
+
+        Returns a (N,) bool array: True where the simulation diverged.
+        """
+        ctrl = self.ctrl_for(targets)
+        diverged = np.zeros(self.num, dtype=bool)
+        for i in range(self.num):
+            m, d = self.models[i], self.datas[i]
+            if self._act_is_range:
+                d.ctrl[:] = ctrl[i]
+            else:
+                d.ctrl[self._act] = ctrl[i]
+            try:
+                mujoco.mj_step(m, d, nstep=int(self.substeps[i]))
+                bad = (int(d.warning.number.sum()) > self._warnings[i]
+                       or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+                       or float(np.max(np.abs(d.qvel))) > self.max_joint_velocity)
+            except Exception:  # noqa: BLE001 - a broken simulation must never stop a collector
+                bad = True
+            if bad:
+                diverged[i] = True
+                self._park(i)
+            self._refresh(i)
+        return diverged
+
+    def _park(self, i: int) -> None:
+        """Put a diverged robot back in the nominal pose (finite readings until its reset)."""
+        m, d = self.models[i], self.datas[i]
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self.nominal_qpos
+        mujoco.mj_forward(m, d)
+        self._warnings[i] = int(d.warning.number.sum())
+
+    def _refresh(self, i: int) -> None:
+        m, d = self.models[i], self.datas[i]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, i: int, qpos: np.ndarray, qvel: np.ndarray, targets: np.ndarray) -> None:
+        m, d = self.models[i], self.datas[i]
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        ctrl = self.ctrl_for(targets)
+        if self._act_is_range:
+            d.ctrl[:] = ctrl
+        else:
+            d.ctrl[self._act] = ctrl
+        mujoco.mj_forward(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        self._warnings[i] = int(d.warning.number.sum())
+
+    def place(self, i: int, qpos: np.ndarray, com_xy: np.ndarray, clearance: float) -> np.ndarray:
+        """``qpos`` with the pelvis moved so that the robot's CoM is above ``com_xy`` and the
+        lowest foot point ``clearance`` above the floor."""
+        m, d = self.models[i], self.datas[i]
+        qpos = np.array(qpos, float)
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        com = d.subtree_com[self.layout.pelvis_body]
+        low = min(lowest_point(m, d, g) for g in self.layout.foot_geoms)
+        pos = self.layout.pelvis_qpos_pos
+        qpos[pos[0]] += com_xy[0] - com[0]
+        qpos[pos[1]] += com_xy[1] - com[1]
+        qpos[pos[2]] += clearance - low
+        return qpos
+
+    # ------------------------------------------------------------------ reading
+    def read(self) -> StepState:
+        lay = self.layout
+        sel = self._sel
+        pelvis = lay.pelvis_body
+        floor = lay.floor_geom
+        self._foot_force[:] = 0.0
+        self._fall[:] = False
+        for i in range(self.num):
+            m, d = self.models[i], self.datas[i]
+            self._qpos[i] = d.qpos
+            self._qvel[i] = d.qvel
+            self._xpos[i] = d.xpos[sel]
+            self._xmat[i] = d.xmat[sel]
+            self._xquat[i] = d.xquat[sel]
+            self._com[i] = d.subtree_com[pelvis]
+            self._comvel[i] = d.subtree_linvel[pelvis]
+            self._angmom[i] = d.subtree_angmom[pelvis]
+            self._cvel[i] = d.cvel[lay.foot_body]
+            self._torque[i] = d.actuator_force[self._act]
+            ncon = d.ncon
+            if ncon:
+                geoms = d.contact.geom[:ncon]
+                with_floor = (geoms == floor).any(axis=1)
+                for k in np.flatnonzero(with_floor):
+                    other = geoms[k, 1] if geoms[k, 0] == floor else geoms[k, 0]
+                    foot = self._foot_of_geom[other]
+                    if foot >= 0:
+                        mujoco.mj_contactForce(m, d, int(k), self._force)
+                        self._foot_force[i, foot] += np.linalg.norm(self._force[:3])
+                    elif self._fall_geom[other]:
+                        self._fall[i] = True
+        n = self.num
+        rot = self._xmat.reshape(n, 3, 3, 3)
+        foot_rot = rot[:, 1:]
+        foot_pos = self._xpos[:, 1:] + np.einsum("nfij,j->nfi", foot_rot, self.foot_point)
+        rel = foot_pos - self._com[:, None, :]
+        foot_vel = self._cvel[:, :, 3:] + np.cross(self._cvel[:, :, :3], rel)
+        return StepState(
+            qpos=self._qpos.copy(), qvel=self._qvel.copy(),
+            pelvis_pos=self._xpos[:, 0].copy(), pelvis_quat=quat.canonical(self._xquat[:, 0]),
+            pelvis_rot=rot[:, 0].copy(), pelvis_angvel=self._qvel[:, lay.pelvis_dof_ang].copy(),
+            com=self._com.copy(), com_vel=self._comvel.copy(), angmom=self._angmom.copy(),
+            foot_pos=foot_pos, foot_vel=foot_vel, foot_quat=self._xquat[:, 1:].copy(),
+            foot_force=self._foot_force.copy(),
+            foot_height=foot_pos[..., 2] - self.rest_offset,
+            fall_contact=self._fall.copy(), motor_torque=self._torque * lay.gear,
+            joint_dof=lay.joint_dof, foot_quat_nominal=self.foot_quat_nominal,
+        )

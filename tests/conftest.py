@@ -1,0 +1,47 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_CASSIE = REPO.parent / "shared" / "models" / "cassie" / "cassie.xml"
+
+
+def cassie_xml() -> Path:
+    env = os.environ.get("SRBM_CASSIE_MJCF")
+    return Path(env) if env else SHARED_CASSIE
+
+
+@pytest.fixture(scope="session")
+def cassie_mjcf() -> Path:
+    path = cassie_xml()
+    assert path.is_file(), f"Cassie model not found at {path} (set SRBM_CASSIE_MJCF)"
+    return path
+
+
+@pytest.fixture(scope="session")
+def compose():
+    """Compose the app's config with overrides, like the CLI (Hydra's compose API)."""
+    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from srbm.config import register_configs
+
+    register_configs()
+
+    def _compose(*overrides: str):
+        GlobalHydra.instance().clear()
+        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+            return hydra_compose(config_name="config", overrides=list(overrides))
+
+    yield _compose
+    GlobalHydra.instance().clear()
+
+
+def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):
+    import subprocess
+
+    env = dict(os.environ, HYDRA_FULL_ERROR="0", OMP_NUM_THREADS="1", RERUN_ANALYTICS="0")
+    return subprocess.run([sys.executable, "-m", "srbm", *args], cwd=cwd or REPO, env=env,
+                          capture_output=True, text=True, timeout=timeout)
