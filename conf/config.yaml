@@ -14,6 +14,7 @@ defaults:
       - mode_duration
   - solver: ipopt
   - _self_
+  - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 
 task: solve     # solve | library | rollout | train | eval
 seed: 0

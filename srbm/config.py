@@ -43,6 +43,7 @@ class RobotConfig:
 class SolverConfig:
     expand: bool = True
     ipopt: dict[str, Any] = field(default_factory=dict)
+    warm_start: dict[str, Any] = field(default_factory=dict)   # extra IPOPT options for warm starts
 
 
 @dataclass
@@ -50,6 +51,20 @@ class OutputConfig:
     recording: bool = True      # recording.rrd (Rerun)
     plots: bool = True          # grf.png, states.png
     verify: bool = True         # independent constraint re-check into summary.json
+
+
+@dataclass
+class LibraryConfig:
+    name: str = MISSING
+    parameter: str = MISSING            # an NLP parameter of the maneuver: speed, angle, height, yaw
+    values: Optional[list[float]] = None  # explicit values, or start/stop/step (stop inclusive)
+    start: Optional[float] = None
+    stop: Optional[float] = None
+    step: Optional[float] = None
+    dir: str = "outputs/libraries/${library.name}"   # fixed, so a re-run resumes
+    warm_start: bool = True
+    retry_cold: bool = True
+    overwrite: bool = False
 
 
 @dataclass
@@ -119,6 +134,7 @@ def register_configs() -> None:
     cs.store(group="schema", name="config", node=Config)
     cs.store(group="schema", name="robot", node=RobotConfig)
     cs.store(group="schema", name="solver", node=SolverConfig)
+    cs.store(group="schema", name="library", node=LibraryConfig)
     for kind, seg_cls in SEGMENTS.items():
         cs.store(group="schema/maneuver", name=kind, node=maneuver_schema(kind, seg_cls.Settings))
     cs.store(group="schema/maneuver", name="sequence", node=SequenceConfig)

@@ -12,3 +12,11 @@ ipopt:
   max_iter: 3000
   print_level: 0
   sb: "yes"
+warm_start:           # added for warm-started solves (library sweeps): keep the start point
+  warm_start_init_point: "yes"
+  mu_init: 1.0e-7                 # defaults (0.1, push 0.01) throw the warm start away
+  warm_start_bound_push: 1.0e-9
+  warm_start_bound_frac: 1.0e-9
+  warm_start_slack_bound_push: 1.0e-9
+  warm_start_slack_bound_frac: 1.0e-9
+  warm_start_mult_bound_push: 1.0e-9

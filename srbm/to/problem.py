@@ -17,11 +17,13 @@ from srbm.to.maneuvers import CompiledManeuver, Frame, ModeGuess, compile_maneuv
 from srbm.to.transcription import STATE_SIZE, RobotParams, Transcription
 from srbm.trajectory import Trajectory
 
-# IPOPT options that keep a warm start where it is (the defaults push it back inside).
-WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-4,
-                      "warm_start_bound_push": 1e-6, "warm_start_bound_frac": 1e-6,
-                      "warm_start_slack_bound_push": 1e-6, "warm_start_slack_bound_frac": 1e-6,
-                      "warm_start_mult_bound_push": 1e-6}
+# IPOPT options that keep a warm start where it is (the defaults, mu_init 0.1 and
+# bound_push 0.01, push it back into the interior). Measured on a 0.1 m/s-step running sweep:
+# 3-4 iterations per entry here vs ~22 with mu_init 1e-4 / pushes 1e-6.
+WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-7,
+                      "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
+                      "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
+                      "warm_start_mult_bound_push": 1e-9}
 
 
 @dataclass
@@ -88,7 +90,7 @@ class ManeuverProblem:
         if warm not in self._solvers:
             opts = dict(self.solver_cfg.get("ipopt", {}))
             if warm:
-                opts.update(WARM_START_OPTIONS)
+                opts.update(self.solver_cfg.get("warm_start") or WARM_START_OPTIONS)
             self._solvers[warm] = ca.nlpsol(
                 "srbm", "ipopt", self._nlp,
                 {"expand": bool(self.solver_cfg.get("expand", True)), "print_time": False,
