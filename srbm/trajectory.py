@@ -12,7 +12,8 @@ Conventions (public API, consumed by libraries and the RL side):
   the air moves linearly in time from its last stance location to its next one (or hangs
   below the CoM by its nominal offset when it has none) -- a swing *reference*, not physics.
 * ``foot_force`` (K,2,3) world-frame GRF on the body, zero where not in contact.
-* ``mode_index`` (K,) int into ``modes`` (names); ``mass``, ``inertia`` (3,3) body frame,
+* ``mode_index`` (K,) int: the phase number, 0..M-1, rising by one at each transition;
+  ``modes`` has one name per phase (names may repeat, e.g. two flights); ``mass``, ``inertia`` (3,3) body frame,
   ``gravity`` (positive number, acting along -z) and ``meta`` (a JSON-able dict).
 
 Interpolation (what :meth:`Trajectory.sample` does, consistent with the collocation): inside a

@@ -143,3 +143,21 @@ def _recording_id(text: str) -> str:
     m = re.search(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", text)
     assert m, text[:500]
     return m.group(0)
+
+
+def test_plot_and_replay_commands(small_library, tmp_path):
+    lib_dir = small_library[0]
+    (lib_dir / "com_traces.png").unlink()
+    proc = subprocess.run([sys.executable, "-m", "srbm.plot", str(lib_dir)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert (lib_dir / "com_traces.png").stat().st_size > 10_000
+    npz = tmp_path / "one.npz"
+    Library.load(lib_dir).entry(1).save(npz)
+    proc = subprocess.run([sys.executable, "-m", "srbm.replay", str(npz), "--no-view"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rrd = Path(proc.stdout.strip())
+    assert rrd.is_file() and rrd.suffix == ".rrd"
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)], capture_output=True)
+    assert verify.returncode == 0
+    bad = subprocess.run([sys.executable, "-m", "srbm.plot", str(tmp_path / "nothing")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr

@@ -218,16 +218,8 @@ def _plot_library(library: Library, directory: Path) -> None:
 
 
 def _record_library(library: Library, directory: Path) -> None:
-    import rerun as rr
+    from srbm.viz.rerun_trajectory import record_library
 
-    from srbm.viz.rerun_trajectory import log_library
-
-    if not len(library):
-        return
-    tmp = directory / "library.rrd.tmp"
-    rec = rr.RecordingStream("srbm", recording_id=str(uuid.uuid4()))
-    rec.save(str(tmp))
-    log_library(rec, library.entries(), [f"{library.parameter}={v:g}" for v in library.parameters])
-    rec.flush()
-    rec.disconnect()
-    tmp.replace(directory / "library.rrd")
+    if len(library):
+        record_library(library.entries(), [f"{library.parameter}={v:g}" for v in library.parameters],
+                       directory / "library.rrd", recording_id=str(uuid.uuid4()), title=f"library {library.name}")

@@ -77,12 +77,19 @@ def transition_lines(ax) -> list[Line2D]:
     return [line for line in ax.get_lines() if line.get_gid() == TRANSITION_GID]
 
 
-def contact_intervals(traj: Trajectory, foot: int) -> list[tuple[float, float]]:
-    """(start, end) times of each unbroken run of contact of ``foot``."""
+def contact_runs(traj: Trajectory, foot: int) -> list[tuple[int, int]]:
+    """Knot ranges ``(first, stop)`` of each unbroken run of contact of ``foot`` (a footstep).
+
+    A foot planted through several modes (double stance, then single stance) is one run.
+    """
     in_contact = traj.contact[:, foot].astype(int)
     edges = np.diff(np.concatenate([[0], in_contact, [0]]))
-    return [(float(traj.t[a]), float(traj.t[b - 1]))
-            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))]
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
+
+
+def contact_intervals(traj: Trajectory, foot: int) -> list[tuple[float, float]]:
+    """(start, end) times of each unbroken run of contact of ``foot``."""
+    return [(float(traj.t[a]), float(traj.t[b - 1])) for a, b in contact_runs(traj, foot)]
 
 
 def euler_zyx(q_wxyz: np.ndarray) -> np.ndarray:
@@ -103,7 +110,7 @@ def _title(traj: Trajectory, what: str) -> str:
 def make_grf_figure(traj: Trajectory) -> Figure:
     """One axes per foot with GRF x/y/z vs time, stance shaded, transitions dashed."""
     fig = _new_figure(figsize=(8, 5.5), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
+    axes = fig.subplots(2, 1, sharex=True, sharey=True)  # one force scale for both feet
     for foot, ax in enumerate(axes):
         for start, end in contact_intervals(traj, foot):
             ax.axvspan(start, end, color=FOOT_COLORS[foot], alpha=0.07, linewidth=0)
@@ -131,10 +138,7 @@ def plot_grf(traj: Trajectory, path: str | os.PathLike) -> Figure:
 # ---------------------------------------------------------------------------- CoM traces
 def _stance_footsteps(traj: Trajectory, foot: int) -> np.ndarray:
     """(N,2) x-y of each footstep (mean position over an unbroken contact run)."""
-    in_contact = traj.contact[:, foot].astype(int)
-    edges = np.diff(np.concatenate([[0], in_contact, [0]]))
-    steps = [traj.foot_pos[a:b, foot, :2].mean(axis=0)
-             for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))]
+    steps = [traj.foot_pos[a:b, foot, :2].mean(axis=0) for a, b in contact_runs(traj, foot)]
     return np.asarray(steps, dtype=float).reshape(-1, 2)
 
 

@@ -2,7 +2,8 @@
 
 Layout of what :func:`log_trajectory` writes under ``<entity>`` (``"maneuver"`` by default)::
 
-    <entity>/world                  view coordinates (z up), a ground plate     static
+    <entity>/world                  view coordinates (z up)                     static
+    <entity>/world/ground           a translucent ground plate                  static
     <entity>/world/body             Transform3D (CoM, orientation) + body axes  on the timeline
     <entity>/world/body/torso       a 0.3 x 0.25 x 0.4 m box                    static
     <entity>/world/com_trace        the whole CoM path                          static
@@ -36,6 +37,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from srbm.trajectory import Trajectory
+from srbm.viz.plots import contact_runs, label_colors
 
 FOOT_NAMES = ("left", "right")
 FOOT_COLORS = ((40, 110, 230), (220, 50, 40))  # left blue, right red
@@ -45,7 +47,7 @@ TORSO_HALF_SIZES = (0.15, 0.125, 0.2)  # a 0.3 x 0.25 x 0.4 m torso, body frame
 TORSO_COLOR = (150, 150, 160)
 CONTACT_SERIES_COLOR = (170, 170, 170)
 BODY_AXIS_LENGTH = 0.3
-ARROW_LENGTH_PER_BODY_WEIGHT = 0.5  # metres of arrow for a force of m*g
+ARROW_LENGTH_PER_BODY_WEIGHT = 0.3  # metres of arrow for a force of m*g
 DEFAULT_PLAYBACK_RATE_HZ = 100.0
 LIBRARY_ROOT = "library"
 
@@ -90,9 +92,7 @@ def footstep_locations(traj: Trajectory) -> tuple[np.ndarray, np.ndarray, np.nda
     """
     positions, feet, starts = [], [], []
     for foot in range(2):
-        in_contact = traj.contact[:, foot].astype(int)
-        edges = np.diff(np.concatenate([[0], in_contact, [0]]))
-        for first, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        for first, stop in contact_runs(traj, foot):
             positions.append(traj.foot_pos[first:stop, foot].mean(axis=0))
             feet.append(foot)
             starts.append(traj.t[first])
@@ -114,8 +114,6 @@ def entity_name(label: str) -> str:
 
 def trajectory_colors(count: int, colormap: str = "viridis") -> list[tuple[int, int, int]]:
     """``count`` distinct RGB colours in label order, the same as the matplotlib library plot."""
-    from srbm.viz.plots import label_colors
-
     return [tuple(round(255 * c) for c in rgba[:3]) for rgba in label_colors(count, colormap)]
 
 
@@ -127,10 +125,11 @@ def _rgba(color: Sequence[int], whiten: float = 0.0) -> tuple[int, int, int, int
 
 # ---------------------------------------------------------------------------- static parts
 def _log_static_scene(rec: rr.RecordingStream, traj: Trajectory, world: str,
-                      color: Sequence[int] | None) -> None:
-    """Up axis, ground plate, torso box, body axes, CoM trace and footsteps."""
+                      color: Sequence[int] | None, ground: bool) -> None:
+    """Up axis, ground plate (if ``ground``), torso box, body axes, CoM trace and footsteps."""
     rec.log(world, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _log_ground_plate(rec, traj, f"{world}/ground")
+    if ground:
+        _log_ground_plate(rec, [traj], f"{world}/ground")
     rec.log(f"{world}/body", rr.TransformAxes3D(BODY_AXIS_LENGTH), static=True)
     rec.log(f"{world}/body/torso",
             rr.Boxes3D(half_sizes=[TORSO_HALF_SIZES], colors=[color or TORSO_COLOR],
@@ -154,10 +153,11 @@ def _footstep_labels(feet: np.ndarray) -> list[str]:
     return labels
 
 
-def _log_ground_plate(rec: rr.RecordingStream, traj: Trajectory, path: str,
+def _log_ground_plate(rec: rr.RecordingStream, trajectories: Sequence[Trajectory], path: str,
                       margin: float = 0.6) -> None:
-    """A thin translucent plate just below z = 0 under the whole maneuver."""
-    xy = np.concatenate([traj.p[:, :2], traj.foot_pos[:, :, :2].reshape(-1, 2)])
+    """A thin translucent plate just below z = 0 under all of the given maneuvers."""
+    xy = np.concatenate([np.concatenate([tr.p[:, :2], tr.foot_pos[:, :, :2].reshape(-1, 2)])
+                         for tr in trajectories])
     low, high = xy.min(axis=0) - margin, xy.max(axis=0) + margin
     centre = np.append((low + high) / 2, -0.006)
     half = np.append((high - low) / 2, 0.004)
@@ -172,18 +172,26 @@ def _send_body_pose(rec, world, index, states) -> None:
                                                     quaternion=quaternion_xyzw(states["q"])))
 
 
+def _foot_colors(contact: np.ndarray, whiten_planted: float,
+                 whiten_swinging: float) -> np.ndarray:
+    """(2n, 4) colours for (left, right, left, right, ...) by contact, mixed with white."""
+    return np.array([_rgba(FOOT_COLORS[i % 2], whiten_planted if planted else whiten_swinging)
+                     for i, planted in enumerate(contact)], dtype=np.uint8).reshape(-1, 4)
+
+
 def _send_feet_and_legs(rec, world, index, states) -> None:
-    """Both feet at every playback time (pale while swinging) and CoM-to-foot lines."""
+    """Both feet at every playback time (pale while swinging) and pale CoM-to-foot lines
+    (paler than the GRF arrows, which often point along them)."""
     n = len(states["p"])
     feet = states["foot_pos"].reshape(n * 2, 3)
     contact = states["contact"].reshape(n * 2)
-    colors = np.array([_rgba(FOOT_COLORS[i % 2], whiten=0.0 if planted else 0.6)
-                       for i, planted in enumerate(contact)], dtype=np.uint8).reshape(-1, 4)
     two_per_time = [2] * n
-    points = rr.Points3D.columns(positions=feet, colors=colors, radii=np.full(n * 2, 0.025))
+    points = rr.Points3D.columns(positions=feet, colors=_foot_colors(contact, 0.0, 0.6),
+                                 radii=np.full(n * 2, 0.025))
     rec.send_columns(f"{world}/feet", indexes=[index], columns=points.partition(two_per_time))
     strips = np.stack([np.repeat(states["p"], 2, axis=0), feet], axis=1)  # (2n, 2, 3)
-    legs = rr.LineStrips3D.columns(strips=strips, colors=colors, radii=np.full(n * 2, 0.005))
+    legs = rr.LineStrips3D.columns(strips=strips, colors=_foot_colors(contact, 0.55, 0.75),
+                                   radii=np.full(n * 2, 0.004))
     rec.send_columns(f"{world}/legs", indexes=[index], columns=legs.partition(two_per_time))
 
 
@@ -197,7 +205,7 @@ def _send_grf_arrows(rec, world, index, states, force_scale: float) -> None:
     colors = np.array([_rgba(FOOT_COLORS[f]) for f in foot_of_arrow],
                       dtype=np.uint8).reshape(-1, 4)
     columns = rr.Arrows3D.columns(origins=origins, vectors=vectors, colors=colors,
-                                  radii=np.full(len(origins), 0.012))
+                                  radii=np.full(len(origins), 0.014))
     rec.send_columns(f"{world}/grf", indexes=[index], columns=columns.partition(per_time))
 
 
@@ -249,18 +257,19 @@ def _mode_name(traj: Trajectory, index: int) -> str:
 def log_trajectory(rec: rr.RecordingStream, traj: Trajectory, entity: str = "maneuver",
                    timeline: str = "time", *, force_scale: float | None = None,
                    playback_rate_hz: float | None = DEFAULT_PLAYBACK_RATE_HZ,
-                   color: Sequence[int] | None = None, label: str | None = None) -> None:
+                   color: Sequence[int] | None = None, label: str | None = None,
+                   ground: bool = True) -> None:
     """Log one trajectory into an existing recording (see the module docstring for the layout).
 
-    ``force_scale`` is arrow metres per newton (default: body weight = 0.5 m);
+    ``force_scale`` is arrow metres per newton (default: body weight = 0.3 m);
     ``playback_rate_hz`` resamples the pose/feet/arrows for smooth playback (None: knots only);
     ``color`` tints torso, CoM trace and time series (used by :func:`log_library`);
-    ``label`` prefixes the series names.
+    ``label`` prefixes the series names; ``ground=False`` leaves out the ground plate.
     """
     entity = entity.strip("/")
     world = f"{entity}/world"
     scale = default_force_scale(traj) if force_scale is None else float(force_scale)
-    _log_static_scene(rec, traj, world, color)
+    _log_static_scene(rec, traj, world, color, ground)
     times = playback_times(traj, playback_rate_hz)
     states = sample_states(traj, times)
     index = rr.TimeColumn(timeline, duration=times)
@@ -284,11 +293,14 @@ def log_library(rec: rr.RecordingStream, trajectories: Sequence[Trajectory],
     if len(set(names)) != len(names):
         raise ValueError(f"labels are not distinct as entity names: {names}")
     rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    if trajectories:
+        _log_ground_plate(rec, trajectories, f"{root}/ground")  # one plate, not one per entry
     entities = []
     for traj, label, name, color in zip(trajectories, labels, names,
                                         trajectory_colors(len(names), colormap)):
         entity = f"{root}/{name}"
-        log_trajectory(rec, traj, entity, timeline, color=color, label=str(label), **log_kwargs)
+        log_trajectory(rec, traj, entity, timeline, color=color, label=str(label), ground=False,
+                       **log_kwargs)
         entities.append(entity)
     return entities
 
