@@ -76,6 +76,12 @@ class SequenceConfig:
 
 
 @dataclass
+class ReferenceConfig:
+    library: Optional[str] = "run_speeds"                 # conf/library/<name>, built if missing
+    dir: str = "outputs/libraries/${reference.library}"   # where it is stored
+
+
+@dataclass
 class Config:
     task: str = "solve"
     seed: int = 0
@@ -90,6 +96,7 @@ class Config:
     solver: SolverConfig = field(default_factory=SolverConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     library: Any = None
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     env: Any = None
     reward: Any = None
     randomization: Any = None
