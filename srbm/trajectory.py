@@ -24,14 +24,16 @@ interpolated by slerp. At a time shared by two modes the later mode wins.
 
 from __future__ import annotations
 
+import io
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from srbm.io import atomic_write_bytes
 
 ARRAY_FIELDS = ("t", "p", "q", "v", "w", "contact", "foot_pos", "foot_force", "mode_index", "inertia")
 FORCE_INTERPOLATION = "linear within a mode (piecewise-linear collocation)"
@@ -140,24 +142,14 @@ class Trajectory:
     def save(self, path: str | os.PathLike) -> Path:
         """Write an ``.npz`` atomically (a temp file in the same folder, then rename)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         arrays["modes"] = np.array(self.modes)
         arrays["scalars"] = np.array([self.mass, self.gravity])
         header = {"meta": self.meta, "force_interpolation": FORCE_INTERPOLATION, "format": 1}
         arrays["header_json"] = np.array(json.dumps(header, default=_json_default))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        buffer = io.BytesIO()
+        np.savez(buffer, **arrays)
+        return atomic_write_bytes(path, buffer.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Trajectory":

@@ -93,6 +93,8 @@ def library_task(cfg: DictConfig, out_dir: Path) -> dict:
         "name": lib.name, "maneuver": cfg.maneuver.name, "parameter": lib.parameter, "values": values,
         "identity": ident, "entries": [], "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
     (directory / "entries").mkdir(parents=True, exist_ok=True)
+    for stale in [*directory.glob(".*.tmp"), *(directory / "entries").glob(".*.tmp")]:
+        stale.unlink(missing_ok=True)  # half-written files of a killed run; their entries are redone
     atomic_write_text(directory / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     done = {e["index"]: e for e in index["entries"]}
     entries_before = len(done)

@@ -160,9 +160,25 @@ def _heading_frame_velocity(v, h):
     return ca.cos(h) * v[0] + ca.sin(h) * v[1], -ca.sin(h) * v[0] + ca.cos(h) * v[1]
 
 
+class SteppingSegment(Segment):
+    """``steps`` alternating single stances (running and turning)."""
+
+    def modes(self) -> list[Mode]:
+        lo, hi = self.opt("stance_duration")
+        return [Mode(n, (lo, hi), self.index) for n in _alternating(self.first_foot, int(self.opt("steps")))]
+
+    def next_foot(self) -> int:
+        return (self.first_foot + int(self.opt("steps"))) % 2
+
+    def stepping_guess(self, step_duration: float, start: Frame, knots: int, sketch) -> list[ModeGuess]:
+        modes = self.modes()
+        return _sample_modes([step_duration] * len(modes), [m.feet for m in modes], knots, start.time, sketch,
+                             self.robot, self.robot.delta_min + 0.04)
+
+
 # ---------------------------------------------------------------------- running
 @SEGMENTS.register("run")
-class Run(Segment):
+class Run(SteppingSegment):
     """Grounded running: alternating single stances at an average speed along the heading."""
 
     kind_name = "run"
@@ -176,13 +192,6 @@ class Run(Segment):
         heading_tol_deg: float = 3.0        # θ_tol of q(i,1), q(F,N) from q_run
         mirror_tol_deg: float = 2.0         # θ_mirror
         periodic_velocity: bool = True      # v_x(m,N)=v_x(m,1), v_y mirrored (ours: loopable)
-
-    def modes(self) -> list[Mode]:
-        lo, hi = self.opt("stance_duration")
-        return [Mode(n, (lo, hi), self.index) for n in _alternating(self.first_foot, int(self.opt("steps")))]
-
-    def next_foot(self) -> int:
-        return (self.first_foot + int(self.opt("steps"))) % 2
 
     def headings(self, params, h0) -> list:
         return [h0] * int(self.opt("steps"))
@@ -232,15 +241,12 @@ class Run(Segment):
         def sketch(t):
             return p0 + speed * (t - t0) * direction, speed * direction, np.zeros(3), h0, 0.0
 
-        modes = self.modes()
-        duration = self.step_duration_guess(speed)
-        return _sample_modes([duration] * len(modes), [m.feet for m in modes], knots, t0, sketch,
-                             self.robot, self.robot.delta_min + 0.04)
+        return self.stepping_guess(self.step_duration_guess(speed), start, knots, sketch)
 
 
 # ---------------------------------------------------------------------- turning
 @SEGMENTS.register("turn")
-class Turn(Segment):
+class Turn(SteppingSegment):
     """A turn of ``angle`` degrees over ``steps`` single stances at ``speed``."""
 
     kind_name = "turn"
@@ -254,13 +260,6 @@ class Turn(Segment):
         stance_duration: list[float] = field(default_factory=lambda: [0.2, 0.5])  # s
         start_tol_deg: float = 3.0          # q(i,1) within this of the start heading
         turn_tol_deg: float = 3.0           # θ_turn of q(F,N) from q_turn
-
-    def modes(self) -> list[Mode]:
-        lo, hi = self.opt("stance_duration")
-        return [Mode(n, (lo, hi), self.index) for n in _alternating(self.first_foot, int(self.opt("steps")))]
-
-    def next_foot(self) -> int:
-        return (self.first_foot + int(self.opt("steps"))) % 2
 
     def headings(self, params, h0) -> list:
         steps = int(self.opt("steps"))
@@ -309,8 +308,7 @@ class Turn(Segment):
             a = speed * rate * np.array([-math.sin(yaw), math.cos(yaw), 0.0])
             return p0 + np.array([xy[0], xy[1], 0.0]), v, a, yaw, rate
 
-        return _sample_modes([duration] * len(modes), [m.feet for m in modes], knots, t0, sketch,
-                             self.robot, self.robot.delta_min + 0.04)
+        return self.stepping_guess(duration, start, knots, sketch)
 
 
 # ---------------------------------------------------------------------- spin jump
