@@ -13,6 +13,9 @@ defaults:
       - footstep
       - mode_duration
   - solver: ipopt
+  - env: cassie               # RL side (task=rollout | train | eval)
+  - reward: reference         # reference | reference_free
+  - randomization: paper      # paper | none
   - _self_
   - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 

@@ -20,7 +20,8 @@ the rotation between two orientations):
   about its CoM, L^ref = J w^ref, both in their body frames (pelvis / SRBM body)
 * ``foot_position``          r_pf = mean_feet exp(-|scale ((p_f - p_c) - (p_f - p_c)^ref)_a|)
 * ``clock``                  r_clock = exp(-|F_clock|), F_clock = sum_feet (1 - c_f) force_scale
-  |F_f| + c_f speed_scale |v_f| with c_f the reference's piecewise-linear contact clock
+  |F_f| + c_f speed_scale |v_f| with c_f the reference's piecewise-linear contact clock, F_f the
+  floor's net force on foot f, v_f the foot point's velocity
 * ``foot_orientation``       mean_feet exp(-scale d(q_foot, q_foot^ref)), q_foot^ref = the
   standing foot orientation turned to the reference's heading
 * ``foot_height``            mean_feet exp(-scale |z_f - z_f^des|), z^des = height 4 s (1 - s)

@@ -73,6 +73,7 @@ class CommandConfig:
 @dataclass
 class EnvConfig:
     name: str = "cassie"
+    backend: str = "mujoco"      # srbm.env.ENV_BACKENDS: mujoco (CPU, batched in one process)
     rates: RatesConfig = field(default_factory=RatesConfig)
     pd: PDConfig = field(default_factory=PDConfig)
     episode_steps: int = 250

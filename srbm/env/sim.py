@@ -42,10 +42,10 @@ class StepState:
     foot_pos: np.ndarray        # (N, 2, 3) foot points, left / right
     foot_vel: np.ndarray        # (N, 2, 3) velocity of the foot points
     foot_quat: np.ndarray       # (N, 2, 4) foot body orientations
-    foot_force: np.ndarray      # (N, 2) magnitude of the floor's contact force on each foot
+    foot_force: np.ndarray      # (N, 2) magnitude of foot_grf
+    foot_grf: np.ndarray        # (N, 2, 3) net contact force of the floor on each foot
     foot_height: np.ndarray     # (N, 2) foot point height above its height when standing flat
     fall_contact: np.ndarray    # (N,) a fall-contact body touches the floor
-    motor_torque: np.ndarray    # (N, 10) joint-space motor torques of the last substep
     # filled in by the environment
     action: np.ndarray | None = None          # (N, 10) in [-1, 1]
     prev_action: np.ndarray | None = None     # (N, 10)
@@ -99,16 +99,16 @@ class BatchedCassie:
         n, nq, nv = self.num, model.nq, model.nv
         self._qpos = np.zeros((n, nq))
         self._qvel = np.zeros((n, nv))
-        self._xpos = np.zeros((n, 3, 3))
-        self._xmat = np.zeros((n, 3, 9))
-        self._xquat = np.zeros((n, 3, 4))
+        nb = model.nbody
+        self._xpos = np.zeros((n, nb, 3))
+        self._xmat = np.zeros((n, nb, 9))
+        self._xquat = np.zeros((n, nb, 4))
+        self._cvel = np.zeros((n, nb, 6))
         self._com = np.zeros((n, 3))
         self._comvel = np.zeros((n, 3))
         self._angmom = np.zeros((n, 3))
-        self._cvel = np.zeros((n, 2, 6))
-        self._foot_force = np.zeros((n, 2))
+        self._foot_grf = np.zeros((n, 2, 3))
         self._fall = np.zeros(n, dtype=bool)
-        self._torque = np.zeros((n, 10))
 
     # ------------------------------------------------------------------ control
     def ctrl_for(self, targets: np.ndarray) -> np.ndarray:
@@ -130,9 +130,11 @@ class BatchedCassie:
                 d.ctrl[self._act] = ctrl[i]
             try:
                 mujoco.mj_step(m, d, nstep=int(self.substeps[i]))
+                # MuJoCo warns (and resets the data) on NaN / huge qpos, qvel, qacc; the speed
+                # check also catches a NaN (a comparison with NaN is false)
                 bad = (int(d.warning.number.sum()) > self._warnings[i]
-                       or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
-                       or float(np.max(np.abs(d.qvel))) > self.max_joint_velocity)
+                       or not float(np.abs(d.qvel).max()) <= self.max_joint_velocity
+                       or not np.isfinite(d.qpos).all())
             except Exception:  # noqa: BLE001 - a broken simulation must never stop a collector
                 bad = True
             if bad:
@@ -193,46 +195,53 @@ class BatchedCassie:
         sel = self._sel
         pelvis = lay.pelvis_body
         floor = lay.floor_geom
-        self._foot_force[:] = 0.0
+        self._foot_grf[:] = 0.0
         self._fall[:] = False
         for i in range(self.num):
             m, d = self.models[i], self.datas[i]
             self._qpos[i] = d.qpos
             self._qvel[i] = d.qvel
-            self._xpos[i] = d.xpos[sel]
-            self._xmat[i] = d.xmat[sel]
-            self._xquat[i] = d.xquat[sel]
+            self._xpos[i] = d.xpos          # whole-array copies are cheaper than gathers
+            self._xmat[i] = d.xmat
+            self._xquat[i] = d.xquat
+            self._cvel[i] = d.cvel
             self._com[i] = d.subtree_com[pelvis]
             self._comvel[i] = d.subtree_linvel[pelvis]
             self._angmom[i] = d.subtree_angmom[pelvis]
-            self._cvel[i] = d.cvel[lay.foot_body]
-            self._torque[i] = d.actuator_force[self._act]
             ncon = d.ncon
             if ncon:
                 geoms = d.contact.geom[:ncon]
-                with_floor = (geoms == floor).any(axis=1)
-                for k in np.flatnonzero(with_floor):
-                    other = geoms[k, 1] if geoms[k, 0] == floor else geoms[k, 0]
-                    foot = self._foot_of_geom[other]
-                    if foot >= 0:
-                        mujoco.mj_contactForce(m, d, int(k), self._force)
-                        self._foot_force[i, foot] += np.linalg.norm(self._force[:3])
-                    elif self._fall_geom[other]:
-                        self._fall[i] = True
+                first_is_floor = geoms[:, 0] == floor
+                with_floor = first_is_floor | (geoms[:, 1] == floor)
+                other = np.where(first_is_floor, geoms[:, 1], geoms[:, 0])
+                if np.any(with_floor & self._fall_geom[other]):
+                    self._fall[i] = True
+                feet = np.where(with_floor, self._foot_of_geom[other], -1)
+                f = self._force
+                touching = np.flatnonzero(feet >= 0)
+                if touching.size:
+                    frames = d.contact.frame[:ncon]
+                    for k in touching:
+                        mujoco.mj_contactForce(m, d, int(k), f)
+                        # contact frame rows: normal (geom1 -> geom2), tangents; f acts on geom2
+                        world = frames[k].reshape(3, 3).T @ f[:3]
+                        self._foot_grf[i, feet[k]] += world if first_is_floor[k] else -world
         n = self.num
-        rot = self._xmat.reshape(n, 3, 3, 3)
+        xpos, xquat = self._xpos[:, sel], self._xquat[:, sel]
+        rot = self._xmat[:, sel].reshape(n, 3, 3, 3)
+        cvel = self._cvel[:, lay.foot_body]
         foot_rot = rot[:, 1:]
-        foot_pos = self._xpos[:, 1:] + np.einsum("nfij,j->nfi", foot_rot, self.foot_point)
+        foot_pos = xpos[:, 1:] + np.einsum("nfij,j->nfi", foot_rot, self.foot_point)
         rel = foot_pos - self._com[:, None, :]
-        foot_vel = self._cvel[:, :, 3:] + np.cross(self._cvel[:, :, :3], rel)
+        foot_vel = cvel[:, :, 3:] + np.cross(cvel[:, :, :3], rel)
         return StepState(
             qpos=self._qpos.copy(), qvel=self._qvel.copy(),
-            pelvis_pos=self._xpos[:, 0].copy(), pelvis_quat=quat.canonical(self._xquat[:, 0]),
-            pelvis_rot=rot[:, 0].copy(), pelvis_angvel=self._qvel[:, lay.pelvis_dof_ang].copy(),
+            pelvis_pos=xpos[:, 0], pelvis_quat=quat.canonical(xquat[:, 0]),
+            pelvis_rot=rot[:, 0], pelvis_angvel=self._qvel[:, lay.pelvis_dof_ang].copy(),
             com=self._com.copy(), com_vel=self._comvel.copy(), angmom=self._angmom.copy(),
-            foot_pos=foot_pos, foot_vel=foot_vel, foot_quat=self._xquat[:, 1:].copy(),
-            foot_force=self._foot_force.copy(),
+            foot_pos=foot_pos, foot_vel=foot_vel, foot_quat=xquat[:, 1:],
+            foot_force=np.linalg.norm(self._foot_grf, axis=-1), foot_grf=self._foot_grf.copy(),
             foot_height=foot_pos[..., 2] - self.rest_offset,
-            fall_contact=self._fall.copy(), motor_torque=self._torque * lay.gear,
+            fall_contact=self._fall.copy(),
             joint_dof=lay.joint_dof, foot_quat_nominal=self.foot_quat_nominal,
         )

@@ -1,0 +1,376 @@
+"""The Cassie running environment (paper section V) as a batched TorchRL ``EnvBase``.
+
+One instance simulates ``num_envs`` robots in one process (batch size ``[num_envs]``, one batched
+policy call per step); it also runs inside ``ParallelEnv`` workers and collectors.
+
+Control: 10 actions in [-1, 1] -> joint set-points ``q_nominal + action_scale * a`` around the
+nominal standing pose, tracked by a joint PD servo at the simulation rate (2 kHz) with the motor
+torque limits, for ``sim_hz / policy_hz`` substeps (50 at 40 Hz) per policy step.
+
+Observation (``"observation"``, 44 float32; :data:`OBS_LAYOUT`)::
+
+    [0:4]   pelvis orientation, quaternion w x y z (world frame, w >= 0)
+    [4:7]   pelvis angular velocity, pelvis frame (rad/s)
+    [7:10]  left foot point - pelvis origin, pelvis frame (m)   ("estimated foot positions")
+    [10:13] right foot point - pelvis origin, pelvis frame (m)
+    [13:23] motor (actuated joint) positions, rad: L hip roll, hip yaw, hip pitch, knee, foot,
+            then R the same
+    [23:33] motor velocities, rad/s, same order
+    [33:37] unactuated joint positions: L shin, L tarsus, R shin, R tarsus (rad)
+    [37:41] unactuated joint velocities, same order (rad/s)
+    [41]    commanded speed (m/s)
+    [42:44] clock: sin(2 pi phase), cos(2 pi phase), phase in [0, 1) of the looped reference
+
+Episode: ``episode_steps`` (250) policy steps, then ``truncated``. At each reset a robot
+(1) applies the ``reset`` randomization terms, (2) draws its commanded speed uniformly from
+``command.speed_range`` (default: the provider's range) unless ``command.speed`` fixes it, and
+takes ``provider.reference(speed)`` (a :class:`~srbm.reference.LoopedReference`) for the whole
+episode, (3) starts at a reference phase uniform in [0, 1) (``init.random_phase``), in the
+nominal standing pose with uniform noise on ``init.noisy_joints``, the pelvis oriented as the
+reference plus uniform roll/pitch (``tilt_noise``) and yaw (``yaw_noise``) noise, the CoM above
+the reference CoM and the lowest foot point on the floor, the pelvis moving with
+``velocity_fraction`` times the reference CoM velocity plus uniform noise, and an angular
+velocity drawn uniformly within ``angular_velocity_noise``.
+
+Termination (``terminated``, with ``"termination_reason"`` = index in
+:data:`TERMINATION_REASONS`): ``diverged`` (the simulation blew up: also flagged in
+``"diverged"``, reward 0, observation zeroed where not finite), ``fallen`` (a body of
+``termination.fall_contact_bodies`` touches the floor), ``pelvis_low`` (pelvis origin below
+``min_pelvis_height``), ``tilted`` (pelvis z axis more than ``max_tilt`` from vertical).
+
+Rewards: :mod:`srbm.env.rewards`; each active term's contribution is in
+``("reward_terms", name)``. Randomization: :mod:`srbm.env.randomization`.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections import OrderedDict
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDict
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from srbm.env import quat
+from srbm.env.randomization import RandomizationManager
+from srbm.env.rewards import RewardManager
+from srbm.env.robot import CassieLayout, build_model
+from srbm.env.schema import EnvConfig, RandomizationConfig, RewardConfig
+from srbm.env.sim import BatchedCassie, StepState
+from srbm.reference import ReferenceBatch
+
+OBS_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("pelvis_orientation", 4),
+    ("pelvis_angular_velocity", 3),
+    ("left_foot_position", 3),
+    ("right_foot_position", 3),
+    ("motor_position", 10),
+    ("motor_velocity", 10),
+    ("passive_joint_position", 4),
+    ("passive_joint_velocity", 4),
+    ("commanded_speed", 1),
+    ("clock", 2),
+)
+OBS_SIZE = sum(n for _, n in OBS_LAYOUT)
+ROBOT_STATE_SIZE = 41
+TERMINATION_REASONS = ("none", "diverged", "fallen", "pelvis_low", "tilted")
+
+
+def obs_slices() -> dict[str, slice]:
+    out, start = {}, 0
+    for name, n in OBS_LAYOUT:
+        out[name] = slice(start, start + n)
+        start += n
+    return out
+
+
+def as_config(schema, cfg) -> DictConfig:
+    """``cfg`` (a dict, DictConfig or dataclass) merged onto its schema, validated."""
+    base = OmegaConf.structured(schema)
+    if cfg is None:
+        return base
+    if dataclasses.is_dataclass(cfg):
+        cfg = OmegaConf.structured(cfg)
+    return OmegaConf.merge(base, cfg)
+
+
+def _per_motor(values, name: str) -> np.ndarray:
+    values = np.asarray(list(values), float)
+    if values.shape == (5,):
+        return np.concatenate([values, values])
+    if values.shape == (10,):
+        return values
+    raise ValueError(f"pd.{name} needs 5 (per leg, mirrored) or 10 values, got {values.shape}")
+
+
+class CassieEnv(EnvBase):
+    """Batched Cassie running environment; see the module docstring."""
+
+    def __init__(self, env_cfg, reward_cfg, randomization_cfg, provider, *, mjcf=None, model=None,
+                 num_envs: int = 1, seed: int = 0, device="cpu") -> None:
+        super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
+        self.cfg = as_config(EnvConfig, env_cfg)
+        self.reward_cfg = as_config(RewardConfig, reward_cfg)
+        self.randomization_cfg = as_config(RandomizationConfig, randomization_cfg)
+        self.provider = provider
+        self.num_envs = int(num_envs)
+        cfg = self.cfg
+
+        model = build_model(mjcf) if model is None else copy.deepcopy(model)
+        sim_hz, policy_hz = float(cfg.rates.sim_hz), float(cfg.rates.policy_hz)
+        substeps = sim_hz / policy_hz
+        if abs(substeps - round(substeps)) > 1e-6:
+            raise ValueError(f"sim_hz / policy_hz = {substeps} is not a whole number of substeps")
+        model.opt.timestep = 1.0 / sim_hz
+        self.dt_sim = model.opt.timestep
+        self.layout = CassieLayout.from_model(model)
+        self.sim = BatchedCassie(
+            model, self.layout, self.num_envs, kp=_per_motor(cfg.pd.kp, "kp"),
+            kd=_per_motor(cfg.pd.kd, "kd"), substeps=int(round(substeps)),
+            foot_point=list(cfg.observation.foot_point),
+            fall_contact_bodies=list(cfg.termination.fall_contact_bodies),
+            max_joint_velocity=float(cfg.termination.max_joint_velocity))
+        self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale")
+        self.rewards = RewardManager(OmegaConf.to_container(self.reward_cfg, resolve=True))
+        self.randomization = RandomizationManager(OmegaConf.to_container(self.randomization_cfg, resolve=True))
+        self.episode_steps = int(cfg.episode_steps)
+        self.clock_smoothing = float(cfg.clock_smoothing)
+        # plain copies of the settings read every step / reset (DictConfig access is slow)
+        self._init = SimpleNamespace(**OmegaConf.to_container(cfg.init, resolve=True))
+        self._command = SimpleNamespace(**OmegaConf.to_container(cfg.command, resolve=True))
+        self._min_height = float(cfg.termination.min_pelvis_height)
+        self._max_tilt = float(cfg.termination.max_tilt)
+
+        n = self.num_envs
+        self._speed = np.zeros(n)
+        self._t0 = np.zeros(n)
+        self._time = np.zeros(n)
+        self._steps = np.zeros(n, dtype=int)
+        self._prev_action = np.zeros((n, 10))
+        self._refs: list[Any] = [None] * n
+        self._ref_cache: OrderedDict[float, Any] = OrderedDict()
+        self._ref_batch = None
+        self._noisy_qpos = np.array([self.layout.joint_qpos[j] for j in cfg.init.noisy_joints], dtype=int)
+        self.last_state: StepState | None = None
+        self.last_diverged = np.zeros(n, dtype=bool)
+        self._make_specs()
+        self._set_seed(seed)
+        for i in range(n):
+            self.randomization.apply("startup", self.sim, i, self._rngs[i])
+        for i in range(n):
+            self._reset_robot(i)
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        n = self.num_envs
+        shape = torch.Size([n])
+        terms = Composite({name: Unbounded(shape=(n, 1), dtype=torch.float32, device=self.device)
+                           for name in self.rewards.names}, shape=shape, device=self.device)
+        self.observation_spec = Composite(
+            observation=Unbounded(shape=(n, OBS_SIZE), dtype=torch.float32, device=self.device),
+            reward_terms=terms,
+            diverged=Categorical(2, shape=(n, 1), dtype=torch.bool, device=self.device),
+            termination_reason=Categorical(len(TERMINATION_REASONS), shape=(n, 1), dtype=torch.int64,
+                                           device=self.device),
+            shape=shape, device=self.device)
+        self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, 10), dtype=torch.float32, device=self.device)
+        self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32, device=self.device)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(n, 1), dtype=torch.bool, device=self.device),
+            terminated=Categorical(2, shape=(n, 1), dtype=torch.bool, device=self.device),
+            truncated=Categorical(2, shape=(n, 1), dtype=torch.bool, device=self.device),
+            shape=shape, device=self.device)
+
+    def _set_seed(self, seed: int | None) -> None:
+        seq = np.random.SeedSequence(seed)
+        self._rngs = [np.random.default_rng(s) for s in seq.spawn(self.num_envs)]
+
+    # ------------------------------------------------------------------ references
+    @property
+    def speed_range(self) -> tuple[float, float]:
+        rng = self._command.speed_range
+        if rng is not None:
+            return float(rng[0]), float(rng[1])
+        lo, hi = self.provider.speed_range
+        return float(lo), float(hi)
+
+    def _reference(self, speed: float):
+        key = float(speed)
+        ref = self._ref_cache.get(key)
+        if ref is None:
+            ref = self.provider.reference(key)
+            self._ref_cache[key] = ref
+            if len(self._ref_cache) > 16:
+                self._ref_cache.popitem(last=False)
+        return ref
+
+    def reference_at(self, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Each robot's reference at its episode time (or at ``times`` (N,)), stacked (N, ...)."""
+        t = self._t0 + (self._time if times is None else np.asarray(times, float))
+        key = tuple(id(ref) for ref in self._refs)
+        if self._ref_batch is None or self._ref_batch[0] != key:
+            unique: dict[int, int] = {}
+            refs, which = [], []
+            for ref in self._refs:
+                if id(ref) not in unique:
+                    unique[id(ref)] = len(refs)
+                    refs.append(ref)
+                which.append(unique[id(ref)])
+            self._ref_batch = (key, ReferenceBatch(refs, self.clock_smoothing), np.asarray(which))
+        _, batch, which = self._ref_batch
+        return batch.at(t, which)
+
+    # ------------------------------------------------------------------ reset
+    def _reset_robot(self, i: int) -> None:
+        lay, rng, init = self.layout, self._rngs[i], self._init
+        self.randomization.apply("reset", self.sim, i, rng)
+        if self._command.speed is not None:
+            speed = float(self._command.speed)
+        else:
+            lo, hi = self.speed_range
+            speed = float(rng.uniform(lo, hi))
+        ref = self._reference(speed)
+        if init.random_phase:
+            phase = float(rng.uniform(0.0, 1.0))
+        else:
+            phase = 0.0
+        t0 = phase * ref.period
+        r0 = ref.at(t0)
+
+        qpos = self.sim.nominal_qpos.copy()
+        if self._noisy_qpos.size:
+            qpos[self._noisy_qpos] += rng.uniform(-init.joint_noise, init.joint_noise, self._noisy_qpos.size)
+        tilt = rng.uniform(-init.tilt_noise, init.tilt_noise, 2)
+        yaw = rng.uniform(-init.yaw_noise, init.yaw_noise)
+        q = quat.mul(r0["q"], quat.from_rotvec(np.array([tilt[0], tilt[1], yaw])))
+        qpos[lay.pelvis_qpos_quat] = q / np.linalg.norm(q)
+        qpos = self.sim.place(i, qpos, r0["p"][:2], float(init.ground_clearance))
+        qvel = np.zeros(self.sim.base.nv)
+        qvel[lay.pelvis_dof_lin] = init.velocity_fraction * r0["v"] + rng.uniform(
+            -init.velocity_noise, init.velocity_noise, 3)
+        qvel[lay.pelvis_dof_ang] = rng.uniform(-init.angular_velocity_noise, init.angular_velocity_noise, 3)
+        self.sim.reset(i, qpos, qvel, self.sim.nominal_motor)
+
+        self._speed[i] = speed
+        self._refs[i] = ref
+        self._t0[i] = t0
+        self._time[i] = 0.0
+        self._steps[i] = 0
+        self._prev_action[i] = 0.0
+
+    def _reset(self, tensordict: TensorDict | None = None, **kwargs) -> TensorDict:
+        mask = None
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict.get("_reset").reshape(self.num_envs).cpu().numpy().astype(bool)
+        for i in range(self.num_envs):
+            if mask is None or mask[i]:
+                self._reset_robot(i)
+                self.last_diverged[i] = False
+        state = self._state(self._prev_action, self._prev_action)
+        self.last_state = state
+        n = self.num_envs
+        out = {
+            "observation": self._observe(state),
+            "reward_terms": {name: np.zeros((n, 1), np.float32) for name in self.rewards.names},
+            "diverged": np.zeros((n, 1), bool),
+            "termination_reason": np.zeros((n, 1), np.int64),
+            "done": np.zeros((n, 1), bool),
+            "terminated": np.zeros((n, 1), bool),
+            "truncated": np.zeros((n, 1), bool),
+        }
+        return self._to_td(out)
+
+    # ------------------------------------------------------------------ step
+    def _step(self, tensordict: TensorDict) -> TensorDict:
+        action = tensordict.get("action").detach().to("cpu", torch.float64).numpy().reshape(self.num_envs, 10)
+        action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
+        targets = self.sim.nominal_motor + self.action_scale * action
+        diverged = self.sim.step(targets)
+        self._time += self.sim.substeps * self.dt_sim
+        self._steps += 1
+        state = self._state(action, self._prev_action)
+        self.last_state = state
+        self.last_diverged = diverged
+        reward, contributions, _ = self.rewards.compute(state)
+        reasons = self._termination(state, diverged)
+        terminated = reasons > 0
+        truncated = (self._steps >= self.episode_steps) & ~terminated
+        reward = np.where(diverged, 0.0, reward)
+        self._prev_action = action.copy()
+        n = self.num_envs
+        out = {
+            "observation": self._observe(state),
+            "reward": reward.reshape(n, 1).astype(np.float32),
+            "reward_terms": {name: np.where(diverged, 0.0, c).reshape(n, 1).astype(np.float32)
+                             for name, c in contributions.items()},
+            "diverged": diverged.reshape(n, 1),
+            "termination_reason": reasons.reshape(n, 1).astype(np.int64),
+            "done": (terminated | truncated).reshape(n, 1),
+            "terminated": terminated.reshape(n, 1),
+            "truncated": truncated.reshape(n, 1),
+        }
+        return self._to_td(out)
+
+    # ------------------------------------------------------------------ pieces
+    def _state(self, action: np.ndarray, prev_action: np.ndarray) -> StepState:
+        state = self.sim.read()
+        state.action = action
+        state.prev_action = prev_action
+        state.speed = self._speed.copy()
+        state.time = self._time.copy()
+        state.ref = self.reference_at()
+        return state
+
+    def _observe(self, state: StepState) -> np.ndarray:
+        lay = self.layout
+        n = self.num_envs
+        rel = state.foot_pos - state.pelvis_pos[:, None, :]
+        rel_body = np.einsum("nji,nfj->nfi", state.pelvis_rot, rel)
+        phase = state.ref["phase"]
+        obs = np.concatenate([
+            state.pelvis_quat, state.pelvis_angvel, rel_body.reshape(n, 6),
+            state.qpos[:, lay.motor_qpos], state.qvel[:, lay.motor_dof],
+            state.qpos[:, lay.passive_qpos], state.qvel[:, lay.passive_dof],
+            state.speed[:, None], np.sin(2 * np.pi * phase)[:, None], np.cos(2 * np.pi * phase)[:, None],
+        ], axis=1)
+        return np.where(np.isfinite(obs), obs, 0.0).astype(np.float32)
+
+    def _termination(self, state: StepState, diverged: np.ndarray) -> np.ndarray:
+        tilt = np.arccos(np.clip(state.pelvis_rot[:, 2, 2], -1.0, 1.0))
+        reasons = np.zeros(self.num_envs, dtype=np.int64)
+        # the first reason that applies, in TERMINATION_REASONS order
+        for code, flag in reversed(list(enumerate([
+                None, diverged, state.fall_contact, state.pelvis_pos[:, 2] < self._min_height,
+                tilt > self._max_tilt]))):
+            if flag is not None:
+                reasons = np.where(flag, code, reasons)
+        return reasons
+
+    def _to_td(self, out: dict[str, Any]) -> TensorDict:
+        cpu = self.device is None or torch.device(self.device).type == "cpu"
+
+        def convert(value):
+            if isinstance(value, dict):
+                return TensorDict({k: convert(v) for k, v in value.items()}, batch_size=self.batch_size)
+            tensor = torch.from_numpy(np.ascontiguousarray(value))
+            return tensor if cpu else tensor.to(self.device, non_blocking=True)
+        return TensorDict({k: convert(v) for k, v in out.items()}, batch_size=self.batch_size,
+                          device=None if cpu else self.device)
+
+    # ------------------------------------------------------------------ introspection
+    @property
+    def commanded_speed(self) -> np.ndarray:
+        return self._speed.copy()
+
+    @property
+    def episode_time(self) -> np.ndarray:
+        return self._time.copy()
+
+    def references(self) -> list[Any]:
+        return list(self._refs)

@@ -1,0 +1,111 @@
+"""Dynamics randomization as declared event terms (``conf/randomization/*.yaml``).
+
+An event term is ``{func, mode, params}``; ``mode`` is ``startup`` (applied once per robot when
+the environment is built) or ``reset`` (at every episode start). Each function draws from the
+robot's own generator (seeded from the environment's seed, so a seed reproduces every draw) and
+sets a model quantity from its *default* (the value in :attr:`BatchedCassie.base`), never from
+the previous draw. What each term changes, exactly:
+
+* ``policy_rate``      ``sim.substeps[i] = round(base_substeps / f)``, f ~ U(range): the policy
+  rate times f (the physics rate is fixed, so the period is a whole number of substeps).
+* ``joint_damping``    ``dof_damping[d] = default[d] * f_d``, f_d ~ U(range) per dof (or one f
+  when ``per_element: false``), for the dofs of ``joints`` (null: every joint but the
+  floating base).
+* ``body_mass``        ``body_mass[b] = default[b] * f_b`` and, with ``scale_inertia``, the
+  same factor on ``body_inertia[b]`` (the body keeps its shape, its density changes), for
+  ``bodies`` (null: every robot body); then ``mj_setConst`` recomputes the derived constants
+  (subtree masses, inverse weights).
+* ``ground_friction``  ``geom_friction[g, 0] = mu``, mu ~ U(range), for the floor and every geom
+  that can touch it (MuJoCo takes the larger friction of two geoms, so both sides are set).
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, Callable, Mapping
+
+import mujoco
+import numpy as np
+
+from srbm.env.rewards import _plain
+from srbm.registry import Registry
+
+EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
+MODES = ("startup", "reset")
+
+
+def _uniform(rng: np.random.Generator, lo_hi, size=None):
+    lo, hi = (float(v) for v in lo_hi)
+    if hi < lo:
+        raise ValueError(f"range {lo_hi} has high < low")
+    return rng.uniform(lo, hi, size=size)
+
+
+@EVENT_TERMS.register("policy_rate")
+def policy_rate(sim, i: int, rng: np.random.Generator, range=(0.95, 1.05)) -> None:  # noqa: A002
+    factor = _uniform(rng, range)
+    sim.substeps[i] = max(1, int(round(sim.base_substeps / factor)))
+
+
+@EVENT_TERMS.register("joint_damping")
+def joint_damping(sim, i: int, rng: np.random.Generator, range=(0.5, 3.5), joints=None,  # noqa: A002
+                  per_element: bool = True) -> None:
+    dofs = sim.layout.dofs_of(joints)
+    factor = _uniform(rng, range, size=len(dofs) if per_element else None)
+    sim.models[i].dof_damping[dofs] = sim.base.dof_damping[dofs] * factor
+
+
+@EVENT_TERMS.register("body_mass")
+def body_mass(sim, i: int, rng: np.random.Generator, range=(0.5, 1.5), bodies=None,  # noqa: A002
+              per_element: bool = True, scale_inertia: bool = True) -> None:
+    model = sim.models[i]
+    if bodies is None:
+        ids = sim.layout.robot_bodies
+    else:
+        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies])
+        if np.any(ids < 0):
+            raise KeyError(f"unknown bodies in {list(bodies)}")
+    factor = _uniform(rng, range, size=len(ids) if per_element else None)
+    model.body_mass[ids] = sim.base.body_mass[ids] * factor
+    if scale_inertia:
+        model.body_inertia[ids] = sim.base.body_inertia[ids] * np.reshape(factor, (-1, 1))
+    mujoco.mj_setConst(model, sim.datas[i])
+
+
+@EVENT_TERMS.register("ground_friction")
+def ground_friction(sim, i: int, rng: np.random.Generator, range=(0.35, 1.1)) -> None:  # noqa: A002
+    model = sim.models[i]
+    mu = _uniform(rng, range)
+    model.geom_friction[friction_geoms(sim.base, sim.layout.floor_geom), 0] = mu
+
+
+def friction_geoms(model, floor: int) -> np.ndarray:
+    """The floor and every geom that can collide with it."""
+    ct, ca = model.geom_contype, model.geom_conaffinity
+    touches = ((ct & ca[floor]) != 0) | ((ca & ct[floor]) != 0)
+    touches[floor] = True
+    return np.flatnonzero(touches)
+
+
+class RandomizationManager:
+    """Applies the declared event terms of a randomization config, in their declared order."""
+
+    def __init__(self, cfg: Mapping[str, Any] | None) -> None:
+        self.terms: list[tuple[str, str, Callable[..., None], dict[str, Any]]] = []
+        for name, term in dict((cfg or {}).get("terms", {}) or {}).items():
+            mode = str(term.get("mode", "reset"))
+            if mode not in MODES:
+                raise ValueError(f"randomization term {name!r}: mode must be one of {MODES}, not {mode!r}")
+            func = EVENT_TERMS.get(str(term["func"]))
+            params = _plain(term.get("params", {}) or {})
+            try:
+                inspect.signature(func).bind(None, 0, None, **params)
+            except TypeError as exc:
+                raise TypeError(f"randomization term {name!r} ({term['func']}): {exc}") from None
+            self.terms.append((str(name), mode, func, params))
+        self.names = [name for name, *_ in self.terms]
+
+    def apply(self, mode: str, sim, i: int, rng: np.random.Generator) -> None:
+        for _, term_mode, func, params in self.terms:
+            if term_mode == mode:
+                func(sim, i, rng, **params)

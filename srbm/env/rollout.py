@@ -1,0 +1,222 @@
+"""One recorded episode: ``python -m srbm task=rollout policy=zero speed=2.0``.
+
+:func:`run_rollout` builds a one-robot environment from ``cfg.env``, ``cfg.reward`` and
+``cfg.randomization`` (model from ``cfg.robot.mjcf``), fixes the commanded speed to ``cfg.speed``
+(drawn from the provider's range when null), runs one episode with the policy named by
+``cfg.policy`` (a :data:`POLICIES` entry: ``zero``, ``random``; more, e.g. ``checkpoint``, register
+themselves) and writes to ``output_dir``
+
+* ``recording.rrd``: a Rerun recording: every MuJoCo body of Cassie as a transform with a small
+  box, the skeleton (parent-child lines), the robot's CoM and feet, the reference CoM, CoM trace
+  and feet beside it, and each reward term's contribution per step as a time series;
+* ``summary.json`` (written atomically): steps taken, termination reason, return, each reward
+  term's sum (contributions add up to the return) and mean raw value, policy steps per second
+  (environment stepping and policy only, recording excluded), speed, seed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+import uuid
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from srbm.env.cassie_env import TERMINATION_REASONS
+from srbm.registry import Registry
+
+Policy = Callable[[Any], Any]
+POLICIES: Registry[Callable[[Any, DictConfig], Policy]] = Registry("rollout policy")
+
+
+@POLICIES.register("zero")
+def zero_policy(env, cfg) -> Policy:
+    """Hold the nominal standing set-points."""
+    def policy(td):
+        td.set("action", torch.zeros(env.action_spec.shape, device=env.device))
+        return td
+    return policy
+
+
+@POLICIES.register("random")
+def random_policy(env, cfg) -> Policy:
+    """Uniform actions in [-1, 1], seeded from ``cfg.seed``."""
+    gen = torch.Generator().manual_seed(int(cfg.get("seed", 0) or 0))
+
+    def policy(td):
+        action = torch.rand(env.action_spec.shape, generator=gen) * 2 - 1
+        td.set("action", action.to(env.device))
+        return td
+    return policy
+
+
+def _get(cfg, dotted: str, default=None):
+    value = OmegaConf.select(cfg, dotted, default=default) if isinstance(cfg, DictConfig) else None
+    return default if value is None else value
+
+
+def run_rollout(cfg: DictConfig, provider, output_dir: Path) -> dict:
+    """Run and record one episode (see the module docstring); returns the summary."""
+    from srbm.env import make_env
+
+    if not isinstance(cfg, DictConfig):
+        cfg = OmegaConf.create(cfg)
+    output_dir = Path(output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    seed = int(_get(cfg, "seed", 0))
+    speed = _get(cfg, "speed", None)
+    env_cfg = OmegaConf.merge(cfg.env, {"command": {"speed": None if speed is None else float(speed)}})
+    if speed is None:
+        lo, hi = provider.speed_range
+        rng = np.random.default_rng(seed)
+        env_cfg.command.speed = float(rng.uniform(lo, hi))
+    env = make_env(env_cfg, cfg.reward, _get(cfg, "randomization", None), provider,
+                   mjcf=_get(cfg, "robot.mjcf", None), num_envs=1, seed=seed)
+    policy_name = str(_get(cfg, "policy", "zero"))
+    policy = POLICIES.get(policy_name)(env, cfg)
+
+    frames: list[dict[str, np.ndarray]] = []
+    td = env.reset()
+    frames.append(_frame(env, td, None))
+    stepping = 0.0
+    steps, ret = 0, 0.0
+    reason = "time_limit"
+    for _ in range(env.episode_steps):
+        start = time.perf_counter()
+        td = policy(td)
+        td = env.step(td)
+        stepping += time.perf_counter() - start
+        nxt = td.get("next")
+        steps += 1
+        ret += float(nxt.get("reward").item())
+        frames.append(_frame(env, nxt, td.get("action")))
+        if bool(nxt.get("done").item()):
+            if bool(nxt.get("terminated").item()):
+                reason = TERMINATION_REASONS[int(nxt.get("termination_reason").item())]
+            break
+        td = nxt
+    names = list(env.rewards.names)
+    contributions = {n: float(sum(f["terms"][n] for f in frames[1:])) for n in names}
+    values = {n: float(np.mean([f["values"][n] for f in frames[1:]])) if steps else 0.0 for n in names}
+    summary = {
+        "steps": steps,
+        "termination_reason": reason,
+        "diverged": reason == "diverged",
+        "return": ret,
+        "reward_terms": contributions,
+        "reward_term_means": values,
+        "policy_steps_per_second": steps / stepping if stepping > 0 else 0.0,
+        "speed": float(env.commanded_speed[0]),
+        "policy": policy_name,
+        "seed": seed,
+        "reference_period": float(env.references()[0].period),
+        "episode_time": float(frames[-1]["time"]),
+    }
+    _record(env, frames, output_dir / "recording.rrd", summary)
+    summary["recording"] = "recording.rrd"
+    write_json_atomic(output_dir / "summary.json", summary)
+    env.close()
+    return summary
+
+
+def _frame(env, td, action) -> dict[str, Any]:
+    """What the recording shows of robot 0 after a reset or a step."""
+    sim = env.sim
+    data = sim.datas[0]
+    state = env.last_state
+    names = env.rewards.names
+    terms = td.get("reward_terms")
+    values = {}
+    if action is not None:
+        _, _, raw = env.rewards.compute(state)
+        values = {n: float(raw[n][0]) for n in names}
+    return {
+        "time": float(env.episode_time[0]),
+        "xpos": data.xpos.copy(), "xquat": data.xquat.copy(),
+        "com": state.com[0].copy(), "foot_pos": state.foot_pos[0].copy(),
+        "ref_p": state.ref["p"][0].copy(), "ref_feet": state.ref["foot_pos"][0].copy(),
+        "ref_contact": state.ref["contact"][0].copy(),
+        "terms": {n: float(terms.get(n).item()) for n in names},
+        "values": values,
+        "reward": float(td.get("reward").item()) if "reward" in td.keys() else 0.0,
+    }
+
+
+def _record(env, frames, path: Path, summary: dict) -> None:
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    model = env.sim.models[0]
+    rec = rr.RecordingStream("srbm_rollout", recording_id=str(uuid.uuid4()))
+    rec.save(str(path))
+    blueprint = rrb.Blueprint(rrb.Horizontal(
+        rrb.Spatial3DView(name="Cassie and reference", origin="/world"),
+        rrb.Vertical(rrb.TimeSeriesView(name="reward terms", origin="/reward_terms"),
+                     rrb.TimeSeriesView(name="reward", origin="/reward")),
+        column_shares=[3, 2]))
+    rec.send_blueprint(blueprint)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    body_names = [model.body(b).name or f"body{b}" for b in range(model.nbody)]
+    for b in range(1, model.nbody):
+        rec.log(f"world/robot/bodies/{body_names[b]}/box",
+                rr.Boxes3D(half_sizes=[[0.02, 0.02, 0.02]], colors=[[200, 120, 40]]), static=True)
+    parents = model.body_parentid
+    times = np.array([f["time"] for f in frames])
+    xpos = np.stack([f["xpos"] for f in frames])
+    xquat = np.stack([f["xquat"] for f in frames])
+    for b in range(1, model.nbody):
+        rec.send_columns(
+            f"world/robot/bodies/{body_names[b]}",
+            indexes=[rr.TimeColumn("time", duration=times)],
+            columns=rr.Transform3D.columns(translation=xpos[:, b],
+                                           quaternion=xquat[:, b][:, [1, 2, 3, 0]]))
+    ref_trace = []
+    for f in frames:
+        rec.set_time("time", duration=f["time"])
+        strips = [[f["xpos"][parents[b]], f["xpos"][b]] for b in range(2, model.nbody)]
+        rec.log("world/robot/skeleton", rr.LineStrips3D(strips, colors=[[220, 220, 220]]))
+        rec.log("world/robot/com", rr.Points3D([f["com"]], radii=0.03, colors=[[255, 80, 80]]))
+        rec.log("world/robot/feet", rr.Points3D(f["foot_pos"], radii=0.025, colors=[[255, 160, 60]]))
+        ref_trace.append(f["ref_p"])
+        rec.log("world/reference/com", rr.Points3D([f["ref_p"]], radii=0.03, colors=[[80, 160, 255]]))
+        rec.log("world/reference/com_trace", rr.LineStrips3D([ref_trace], colors=[[80, 160, 255]]))
+        feet_colors = [[40, 200, 120] if c else [150, 150, 150] for c in f["ref_contact"]]
+        rec.log("world/reference/feet", rr.Points3D(f["ref_feet"], radii=0.025, colors=feet_colors))
+        for name, value in f["terms"].items():
+            rec.log(f"reward_terms/{name}", rr.Scalars(value))
+        rec.log("reward/total", rr.Scalars(f["reward"]))
+    rec.log("summary", rr.TextDocument(json.dumps(summary, indent=2), media_type="text/markdown"),
+            static=True)
+    rec.flush()
+
+
+def write_json_atomic(path: Path, data: dict) -> Path:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh, indent=2, default=_json_default)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
