@@ -73,3 +73,41 @@ def test_trajectory_roundtrip_and_sampling(tmp_path):
     boundary = tr.transition_times()[0]
     later = tr.sample(boundary)
     assert later["mode_index"] == 1
+
+
+@pytest.fixture(scope="module")
+def rollout_library(tmp_path_factory, cassie_mjcf):
+    """The first rollout builds its reference library (the full run_speeds) on demand."""
+    lib_dir = tmp_path_factory.mktemp("rollout_library") / "run_speeds"
+    out = tmp_path_factory.mktemp("rollout_zero")
+    proc = run_cli("task=rollout", "policy=zero", "speed=2.0", f"reference.dir={lib_dir}",
+                   f"robot.mjcf={cassie_mjcf}", f"hydra.run.dir={out}", timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (lib_dir / "index.json").is_file()
+    return lib_dir, out
+
+
+@pytest.mark.parametrize("policy", ["zero", "random"])
+def test_rollout_command_records_an_episode(rollout_library, tmp_path, policy, cassie_mjcf):
+    lib_dir, out = rollout_library
+    if policy != "zero":
+        out = tmp_path
+        proc = run_cli("task=rollout", f"policy={policy}", "speed=2.0", f"reference.dir={lib_dir}",
+                       f"robot.mjcf={cassie_mjcf}", f"hydra.run.dir={out}", timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["policy"] == policy
+    assert 0 < summary["steps"] <= 250
+    assert summary["speed"] == pytest.approx(2.0)
+    assert summary["policy_steps_per_second"] > 0
+    assert sum(summary["reward_terms"].values()) == pytest.approx(summary["return"], rel=1e-5, abs=1e-6)
+    verify = subprocess.run([str(RERUN), "rrd", "verify", str(out / "recording.rrd")], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+
+
+def test_rollout_speed_outside_library_is_a_config_error(rollout_library, tmp_path, cassie_mjcf):
+    lib_dir, _ = rollout_library
+    proc = run_cli("task=rollout", "speed=9.0", f"reference.dir={lib_dir}", f"robot.mjcf={cassie_mjcf}",
+                   f"hydra.run.dir={tmp_path}", timeout=120)
+    assert proc.returncode == 2 and "outside the reference library" in proc.stderr
+    assert "Traceback" not in proc.stderr
