@@ -24,7 +24,6 @@ from srbm.env.sim import StepState
 
 torch.set_num_threads(1)
 MJCF = cassie_mjcf()
-pytestmark = pytest.mark.skipif(not MJCF.is_file(), reason=f"no Cassie model at {MJCF}")
 QUIET_INIT = ["env.init.random_phase=false", "env.init.velocity_noise=0", "env.init.angular_velocity_noise=0",
               "env.init.tilt_noise=0", "env.init.yaw_noise=0", "env.init.joint_noise=0"]
 

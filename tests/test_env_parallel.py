@@ -13,7 +13,6 @@ from env_fixtures import SyntheticProvider, cassie_mjcf, compose
 from srbm.env import make_env
 
 MJCF = cassie_mjcf()
-pytestmark = pytest.mark.skipif(not MJCF.is_file(), reason=f"no Cassie model at {MJCF}")
 
 
 def _factory(num_envs: int = 2):

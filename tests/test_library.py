@@ -161,3 +161,28 @@ def test_plot_and_replay_commands(small_library, tmp_path):
     assert verify.returncode == 0
     bad = subprocess.run([sys.executable, "-m", "srbm.plot", str(tmp_path / "nothing")], capture_output=True, text=True)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_zero_and_random_rollouts_for_every_speed_of_a_solved_library(tmp_path, compose, cassie_mjcf):
+    """The environment runs 250-step episodes on references from a real (solved) library."""
+    import torch
+
+    from srbm.env import make_env
+
+    lib_dir = tmp_path / "lib"
+    proc = run_cli("library=run_speeds", "library.values=[0.1,1.8,3.5]", "maneuver.knots=8",
+                   f"library.dir={lib_dir}", f"hydra.run.dir={tmp_path / 'job'}", "output.recording=false",
+                   "output.plots=false")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lib = Library.load(lib_dir)
+    assert len(lib) == 3
+    torch.set_num_threads(1)
+    for speed in lib.parameters:
+        cfg = compose(f"env.command.speed={speed}", "randomization=paper")
+        env = make_env(cfg.env, cfg.reward, cfg.randomization, lib, mjcf=cassie_mjcf, num_envs=1, seed=1)
+        for policy in (lambda td: td.set("action", torch.zeros(1, 10)), None):
+            r = env.rollout(250, policy=policy, break_when_any_done=False)
+            assert r.batch_size == (1, 250)
+            assert torch.isfinite(r["next", "observation"]).all() and torch.isfinite(r["next", "reward"]).all()
+            assert not r["next", "diverged"].any()
+            np.testing.assert_allclose(r["next", "observation"][..., 41].numpy(), speed, rtol=1e-6)
