@@ -16,17 +16,18 @@ defaults:
   - env: cassie               # RL side (task=rollout | train | eval)
   - reward: reference         # reference | reference_free
   - randomization: paper      # paper | none
+  - train: ppo                # PPO / LSTM policy (task=train | eval | compare)
   - _self_
   - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 
-task: solve     # solve | library | rollout | train | eval
+task: solve     # solve | library | rollout | train | eval | compare
 seed: 0
 
 hydra:
   job:
     chdir: false
   run:
-    dir: outputs/${task}/${now:%Y-%m-%d}/${now:%H-%M-%S}_${maneuver.name}
+    dir: outputs/${task}/${now:%Y-%m-%d}/${now:%H-%M-%S}_${run_label:}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}

@@ -130,6 +130,17 @@ def param_resolver(name: str, default, *, _root_):
     return default if value is None else value
 
 
+def run_label(*, _root_) -> str:
+    """A readable job-directory suffix: the maneuver, the library or the reward set."""
+    task = _root_.get("task")
+    if task == "library" and _root_.get("library") is not None:
+        return str(_root_.library.name)
+    if task in ("solve",):
+        return str(_root_.maneuver.name)
+    reward = _root_.get("reward")
+    return str(reward.get("name", "reward")) if reward is not None and hasattr(reward, "get") else str(task)
+
+
 _registered = False
 
 
@@ -150,6 +161,8 @@ def register_configs() -> None:
     _register_optional_schemas(cs)
     if not OmegaConf.has_resolver("param"):
         OmegaConf.register_new_resolver("param", param_resolver)
+    if not OmegaConf.has_resolver("run_label"):
+        OmegaConf.register_new_resolver("run_label", run_label)
     _registered = True
 
 

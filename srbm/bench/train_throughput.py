@@ -1,0 +1,99 @@
+"""Training throughput: environment steps per second of the PPO loop at the default config.
+
+    python -m srbm.bench.train_throughput [--iterations 2] [--json out.json] [OVERRIDE ...]
+
+Runs the real trainer (``srbm.rl.trainer.Trainer``, configs composed by Hydra from ``conf/`` as
+``python -m srbm task=train`` would, plus any Hydra overrides given, e.g.
+``train.frames_per_iteration=10000 train.collector.envs_per_worker=8``) for ``--iterations``
+iterations with the Rerun log, evaluations and checkpoints off, in a temporary directory, and
+reports per iteration the collection time, the update time (GAE + the minibatch epochs) and the
+steps per second, plus the budget a given wall time buys. The first iteration includes starting
+the worker processes (about 5-10 s); the last row is the steady state.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def compose(overrides: list[str]):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from srbm.config import register_configs
+
+    register_configs()
+    defaults = OmegaConf.load(REPO / "conf/config.yaml").get("defaults", [])
+    groups = {next(iter(d)) for d in defaults if hasattr(d, "keys")}
+    base = [f"{'' if g in groups else '+'}{g}={v}" for g, v in
+            (("train", "ppo"), ("env", "cassie"), ("reward", "reference"), ("randomization", "paper"))
+            if not any(o.lstrip("+").startswith(f"{g}=") for o in overrides)]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+            return hydra_compose(config_name="config", overrides=["task=train", *base, *overrides])
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=2)
+    parser.add_argument("--json", default=None, help="write the results here")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides (train.collector.workers=4 ...)")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    mjcf = os.environ.get("SRBM_CASSIE_MJCF") or str(REPO.parent / "shared/models/cassie/cassie.xml")
+    overrides = [f"robot.mjcf={mjcf}", "train.rerun=false", "train.eval.every=-1", "train.checkpoint_every=1000000",
+                 "train.progress=false", *args.overrides]
+    cfg = compose(overrides)
+    from srbm.rl.trainer import Trainer
+    from srbm.tasks.reference import load_provider
+
+    provider = load_provider(cfg)
+    with tempfile.TemporaryDirectory(prefix="srbm-bench-train-") as tmp:
+        trainer = Trainer(cfg, Path(tmp), provider)
+        cfg.train.total_frames = args.iterations * trainer.frames_per_iteration
+        trainer.iterations = args.iterations
+        start = time.perf_counter()
+        trainer.run()
+        total = time.perf_counter() - start
+        rows = trainer.rows
+    keys = ("iteration", "collect_s", "update_s", "gae_s", "iteration_s", "steps_per_s", "collect_steps_per_s",
+            "minibatches", "mean_episode_length")
+    result = {
+        "robots": trainer.robots, "workers": int(cfg.train.collector.workers),
+        "envs_per_worker": int(cfg.train.collector.envs_per_worker),
+        "frames_per_iteration": trainer.frames_per_iteration, "iterations": args.iterations,
+        "total_s_with_startup": total, "rows": [{k: r.get(k) for k in keys} for r in rows],
+        "cpu_count": os.cpu_count(), "overrides": args.overrides,
+    }
+    steady = rows[-1]
+    result["steady_steps_per_s"] = steady["steps_per_s"]
+    print(f"{trainer.robots} robots ({result['workers']} workers x {result['envs_per_worker']}), "
+          f"{trainer.frames_per_iteration} steps per iteration, {os.cpu_count()} CPUs")
+    print(f"{'it':>3} {'collect s':>10} {'update s':>9} {'(GAE s)':>8} {'total s':>8} {'steps/s':>8} "
+          f"{'collect steps/s':>16}")
+    for r in rows:
+        print(f"{int(r['iteration']):3d} {r['collect_s']:10.1f} {r['update_s']:9.1f} {r['gae_s']:8.1f} "
+              f"{r['iteration_s']:8.1f} "
+              f"{r['steps_per_s']:8.0f} {r['collect_steps_per_s']:16.0f}")
+    sps = steady["steps_per_s"]
+    for budget in (1e6, 1e7, 2.5e7):
+        print(f"  {budget:.1e} steps per run -> {budget / sps / 3600:6.1f} h per run at {sps:.0f} steps/s")
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    main()

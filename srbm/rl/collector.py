@@ -1,0 +1,106 @@
+"""Training environments and the collector of ``train.collector``.
+
+:func:`make_train_env` (module level, so that spawned workers can pickle it) builds one batched
+Cassie environment (``srbm.env.make_env``, ``num_envs`` robots in one process) wrapped with
+``InitTracker`` (``"is_init"`` for the LSTMs), ``StepCounter`` (``"step_count"``: the episode
+length), ``RewardSum`` (``"episode_reward"``: the undiscounted return) and the primers of the
+policy's hidden states.
+
+A collector ``kind`` is a builder in :data:`COLLECTORS` taking ``(env_factory, policy,
+frames_per_batch, seed)`` and the fields of :class:`srbm.rl.schema.CollectorConfig`:
+
+* ``multi_sync``: TorchRL ``MultiSyncCollector`` over ``workers`` processes, each stepping
+  ``envs_per_worker`` robots with one batched policy call per step (TorchRL's per-call overhead
+  is about a MuJoCo policy step, so robots are batched rather than given a process each).
+  Workers ignore SIGINT (Ctrl-C is the trainer's to handle) and run one torch thread.
+* ``single``: TorchRL ``Collector`` in this process, ``workers * envs_per_worker`` robots in one
+  env (tests, debugging).
+
+Either way a batch is a tensordict of shape ``[robots, T]`` (time last), ``robots = workers *
+envs_per_worker``.
+"""
+
+from __future__ import annotations
+
+import functools
+import signal
+from typing import Any, Callable
+
+import numpy as np
+import torch
+from torchrl.envs import Compose, InitTracker, RewardSum, StepCounter, TransformedEnv
+
+from srbm.registry import Registry
+
+COLLECTORS: Registry[Callable[..., Any]] = Registry("collector kind")
+
+
+def worker_seed(seed: int, *stream: int) -> int:
+    """A 32-bit seed for the stream ``(seed, *stream)`` (independent streams per worker/restart)."""
+    return int(np.random.SeedSequence([int(seed), *map(int, stream)]).generate_state(1)[0])
+
+
+def make_train_env(env_cfg: dict, reward_cfg: dict, randomization_cfg: dict, provider, mjcf: str | None,
+                   model_cfg: dict, num_envs: int, seed: int, seed_torch: bool = True):
+    """One batched training environment (see the module docstring)."""
+    torch.set_num_threads(1)
+    if seed_torch:   # the policy samples its actions in this process: seed it
+        torch.manual_seed(seed)
+    from srbm.env import make_env
+    from srbm.rl.models import make_models, primers
+
+    base = make_env(env_cfg, reward_cfg, randomization_cfg, provider, mjcf=mjcf, num_envs=num_envs,
+                    seed=seed)
+    transforms = [InitTracker(), StepCounter(), RewardSum()]
+    prim = primers(make_models(model_cfg, base.observation_spec["observation"].shape[-1], base.action_spec))
+    if prim is not None:
+        transforms.append(prim)
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    torch.set_num_threads(1)
+
+
+@COLLECTORS.register("multi_sync")
+def multi_sync(env_factory: Callable[..., Any], policy, frames_per_batch: int, seed: int, *,
+               workers: int = 2, envs_per_worker: int = 16):
+    """``workers`` processes of ``envs_per_worker`` robots; ``env_factory(num_envs=, seed=)``."""
+    from torchrl.collectors import MultiSyncCollector
+
+    workers = int(workers)
+    kwargs = [{"num_envs": int(envs_per_worker), "seed": worker_seed(seed, w)} for w in range(workers)]
+    return MultiSyncCollector(
+        [env_factory] * workers, policy, frames_per_batch=int(frames_per_batch), total_frames=-1,
+        create_env_kwargs=kwargs, init_fn=_worker_init, num_threads=1, cat_results="stack")
+
+
+@COLLECTORS.register("single")
+def single(env_factory: Callable[..., Any], policy, frames_per_batch: int, seed: int, *,
+           workers: int = 1, envs_per_worker: int = 16):
+    """One env of ``workers * envs_per_worker`` robots in this process."""
+    from torchrl.collectors import Collector
+
+    env = env_factory(num_envs=int(workers) * int(envs_per_worker), seed=worker_seed(seed, 0), seed_torch=False)
+    return Collector(env, policy, frames_per_batch=int(frames_per_batch), total_frames=-1)
+
+
+def make_collector(collector_cfg, env_factory, policy, frames_per_batch: int, seed: int):
+    from srbm.rl.models import _plain
+
+    cfg = _plain(collector_cfg)
+    kwargs = {k: v for k, v in cfg.items() if k != "kind"}
+    return COLLECTORS.get(str(cfg["kind"]))(env_factory, policy, frames_per_batch, seed, **kwargs)
+
+
+def env_factory(env_cfg, reward_cfg, randomization_cfg, provider, mjcf, model_cfg) -> Callable[..., Any]:
+    """A picklable ``(num_envs=, seed=) -> env`` over plain-container configs."""
+    from srbm.rl.models import _plain
+
+    return functools.partial(make_train_env, _plain(env_cfg), _plain(reward_cfg), _plain(randomization_cfg),
+                             provider, None if mjcf is None else str(mjcf), _plain(model_cfg))
+
+
+def robots(collector_cfg) -> int:
+    return int(collector_cfg["workers"]) * int(collector_cfg["envs_per_worker"])

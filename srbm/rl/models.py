@@ -1,0 +1,191 @@
+"""Actor and critic networks from ``train.model`` (paper §V-A: an LSTM policy, two layers of 128).
+
+Both networks read ``"observation"`` through one shared :class:`RunningNorm` (running mean and
+variance over every observation collected so far; identity before the first update). A network
+``kind`` is a builder in :data:`NETWORKS` whose keyword arguments are the fields of
+:class:`srbm.rl.schema.NetworkConfig` (besides ``kind``):
+
+* ``lstm``: ``LSTMModule(hidden_size, num_layers)`` then an MLP head (``cells`` hidden layers,
+  none by default) to the outputs. Its hidden states live in the tensordict under
+  ``"<name>_h"`` / ``"<name>_c"`` (``name`` = ``actor`` / ``critic``), primed to zeros at every
+  reset by :func:`primers` (``TensorDictPrimer``s) and reset at ``"is_init"`` (``InitTracker``).
+* ``mlp``: a feed-forward MLP with ``cells`` hidden layers.
+
+The actor is a ``ProbabilisticActor`` with a ``TanhNormal`` over the 10 actions in [-1, 1]; its
+(pre-tanh) scale is a learned, state-independent parameter starting at ``init_std``. The critic
+writes ``"state_value"``. A recurrent critic is stepped inside the collection policy
+(:attr:`Models.collect_policy`) so that its hidden state is stored with the data: values
+recomputed over sequences under ``set_recurrent_mode(True)`` then equal the step-by-step ones,
+also for sequences that start mid-episode.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from torch import nn
+from torchrl.modules import MLP, LSTMModule, ProbabilisticActor, TanhNormal
+from torchrl.modules.utils import get_primers_from_module
+
+from srbm.registry import Registry
+
+OBS_KEY = "observation"
+NORM_KEY = "observation_normalized"
+ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+
+NETWORKS: Registry[Callable[..., tuple[TensorDictModuleBase, bool]]] = Registry("network kind")
+
+
+class RunningNorm(nn.Module):
+    """``clip((x - mean) / sqrt(var + eps))`` with running statistics held in buffers (they are
+    saved with the model and shipped to the collector workers with the weights)."""
+
+    def __init__(self, size: int, clip: float = 10.0, eps: float = 1e-8, enabled: bool = True) -> None:
+        super().__init__()
+        self.clip = float(clip)
+        self.eps = float(eps)
+        self.enabled = bool(enabled)
+        self.register_buffer("mean", torch.zeros(size))
+        self.register_buffer("var", torch.ones(size))
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.enabled:
+            return x
+        return ((x - self.mean) / torch.sqrt(self.var + self.eps)).clamp(-self.clip, self.clip)
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """Merge the statistics of a batch ``x`` (..., size) (Chan et al.'s parallel update)."""
+        if not self.enabled:
+            return
+        x = x.reshape(-1, x.shape[-1]).to(torch.float64)
+        n = x.shape[0]
+        if n == 0:
+            return
+        mean_b, var_b = x.mean(0), x.var(0, unbiased=False)
+        count = float(self.count)
+        total = count + n
+        delta = mean_b - self.mean.to(torch.float64)
+        mean = self.mean.to(torch.float64) + delta * (n / total)
+        m2 = (self.var.to(torch.float64) * count if count > 0 else 0.0) + var_b * n + delta**2 * (count * n / total)
+        self.mean.copy_(mean.to(self.mean.dtype))
+        self.var.copy_((m2 / total).to(self.var.dtype))
+        self.count.fill_(total)
+
+
+class StateIndependentScale(nn.Module):
+    """``loc -> (loc, scale)`` with ``scale = max(exp(log_std), min_std)``, one learned value per action."""
+
+    def __init__(self, size: int, init_std: float, min_std: float) -> None:
+        super().__init__()
+        self.log_std = nn.Parameter(torch.full((size,), math.log(init_std)))
+        self.min_std = float(min_std)
+
+    def forward(self, loc: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        scale = self.log_std.exp().clamp_min(self.min_std).expand_as(loc)
+        return loc, scale
+
+
+@NETWORKS.register("lstm")
+def lstm_network(in_features: int, out_features: int, name: str, *, hidden_size: int = 128,
+                 num_layers: int = 2, cells: list[int] = (), activation: str = "tanh"
+                 ) -> tuple[TensorDictModuleBase, bool]:
+    """``NORM_KEY`` -> LSTM -> MLP head -> ``"<name>_out"``; recurrent."""
+    lstm = LSTMModule(input_size=in_features, hidden_size=int(hidden_size), num_layers=int(num_layers),
+                      in_keys=[NORM_KEY, f"{name}_h", f"{name}_c"],
+                      out_keys=[f"{name}_features", ("next", f"{name}_h"), ("next", f"{name}_c")])
+    head = MLP(in_features=int(hidden_size), out_features=out_features, num_cells=list(cells),
+               activation_class=_activation(activation))
+    return TensorDictSequential(lstm, TensorDictModule(head, in_keys=[f"{name}_features"],
+                                                       out_keys=[f"{name}_out"])), True
+
+
+@NETWORKS.register("mlp")
+def mlp_network(in_features: int, out_features: int, name: str, *, hidden_size: int = 128,
+                num_layers: int = 2, cells: list[int] = (128, 128), activation: str = "tanh"
+                ) -> tuple[TensorDictModuleBase, bool]:
+    """``NORM_KEY`` -> MLP (``cells``) -> ``"<name>_out"``; feed-forward (``hidden_size`` and
+    ``num_layers`` are the LSTM's and unused here)."""
+    del hidden_size, num_layers
+    net = MLP(in_features=in_features, out_features=out_features, num_cells=list(cells),
+              activation_class=_activation(activation))
+    return TensorDictModule(net, in_keys=[NORM_KEY], out_keys=[f"{name}_out"]), False
+
+
+def _activation(name: str) -> type[nn.Module]:
+    try:
+        return ACTIVATIONS[str(name)]
+    except KeyError:
+        raise ValueError(f"unknown activation {name!r}; known: {', '.join(ACTIVATIONS)}") from None
+
+
+def build_network(cfg, in_features: int, out_features: int, name: str) -> tuple[TensorDictModuleBase, bool]:
+    kwargs = {k: v for k, v in _plain(cfg).items() if k != "kind"}
+    return NETWORKS.get(str(cfg["kind"]))(in_features, out_features, name, **kwargs)
+
+
+@dataclass
+class Models:
+    actor: ProbabilisticActor            # observation -> action, action_log_prob (+ next hidden)
+    critic: TensorDictModuleBase         # observation -> state_value (+ next hidden)
+    obs_norm: RunningNorm                # shared by both
+    collect_policy: TensorDictModuleBase  # what the collector runs: the actor (+ a recurrent critic)
+    action_scale: StateIndependentScale  # the actor's learned std
+    actor_recurrent: bool
+    critic_recurrent: bool
+
+    @property
+    def recurrent(self) -> bool:
+        return self.actor_recurrent or self.critic_recurrent
+
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+
+
+def make_models(model_cfg, obs_dim: int, action_spec) -> Models:
+    """The actor, the critic and the collection policy of ``train.model``."""
+    cfg = _plain(model_cfg)
+    action_dim = int(action_spec.shape[-1])
+    obs_norm = RunningNorm(obs_dim, clip=cfg.get("obs_norm_clip", 10.0), enabled=cfg.get("obs_norm", True))
+    norm = TensorDictModule(obs_norm, in_keys=[OBS_KEY], out_keys=[NORM_KEY])
+
+    actor_net, actor_rec = build_network(cfg["actor"], obs_dim, action_dim, "actor")
+    action_scale = StateIndependentScale(action_dim, cfg.get("init_std", 0.3), cfg.get("min_std", 1e-3))
+    scale = TensorDictModule(action_scale, in_keys=["actor_out"], out_keys=["loc", "scale"])
+    actor = ProbabilisticActor(
+        TensorDictSequential(norm, actor_net, scale), in_keys=["loc", "scale"], spec=action_spec,
+        distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True)
+
+    critic_net, critic_rec = build_network(cfg["critic"], obs_dim, 1, "critic")
+    critic = TensorDictSequential(norm, critic_net,
+                                  TensorDictModule(nn.Identity(), in_keys=["critic_out"], out_keys=["state_value"]))
+    collect = TensorDictSequential(actor, critic) if critic_rec else actor
+    return Models(actor=actor, critic=critic, obs_norm=obs_norm, collect_policy=collect,
+                  action_scale=action_scale, actor_recurrent=actor_rec, critic_recurrent=critic_rec)
+
+
+def primers(models: Models):
+    """``TensorDictPrimer``s of the hidden states of the recurrent networks (None if none)."""
+    if not models.recurrent:
+        return None
+    return get_primers_from_module(models.collect_policy)
+
+
+def _plain(cfg) -> dict:
+    from omegaconf import DictConfig, OmegaConf
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
+    if hasattr(cfg, "__dataclass_fields__"):
+        import dataclasses
+        return dataclasses.asdict(cfg)
+    return dict(cfg)

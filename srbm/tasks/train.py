@@ -1,0 +1,68 @@
+"""RL tasks (paper §V): ``task=train``, ``task=eval`` and ``task=compare`` (fig. 7).
+
+    python -m srbm task=train reward=reference              # PPO, LSTM policy, table I
+    python -m srbm task=train reward=reference_free         # the baseline, everything else equal
+    python -m srbm task=train train.resume=RUN_DIR          # continue a run (or a checkpoint.pt)
+    python -m srbm task=eval checkpoint=RUN_DIR speed=2.0   # tracking errors + recording
+    python -m srbm task=compare train.total_frames=2e7      # reference vs reference-free, same seeds
+
+The work is done in :mod:`srbm.rl`; this module only checks the config and loads the reference
+library.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from srbm.tasks import TASKS, ConfigError
+
+
+def _require(cfg: DictConfig, task: str, *groups: str) -> None:
+    missing = [g for g in groups if cfg.get(g) is None]
+    if missing:
+        raise ConfigError(f"task={task} needs the config groups {', '.join(missing)} "
+                          f"(e.g. {' '.join(f'+{g}=...' for g in missing)})")
+
+
+def _provider(cfg: DictConfig):
+    from srbm.tasks.reference import load_provider
+
+    return load_provider(cfg)
+
+
+@TASKS.register("train")
+def train_task(cfg: DictConfig, out_dir: Path) -> dict:
+    _require(cfg, "train", "train", "env", "reward", "randomization")
+    from srbm.rl.trainer import train
+
+    summary = train(cfg, out_dir, _provider(cfg))
+    print(f"srbm: {summary['reward']} seed {summary['seed']}: {summary['iterations']} iterations, "
+          f"{summary['env_steps']} env steps, mean episode length {summary['mean_episode_length']:.1f}, "
+          f"{summary['steps_per_s']:.0f} steps/s -> {out_dir}")
+    return summary
+
+
+@TASKS.register("eval")
+def eval_task(cfg: DictConfig, out_dir: Path) -> dict:
+    _require(cfg, "eval", "train", "env", "randomization")
+    if not cfg.get("checkpoint"):
+        raise ConfigError("task=eval needs checkpoint=PATH (a checkpoint.pt or a training run directory)")
+    from srbm.rl.evaluate import evaluate_checkpoint, format_results
+
+    summary = evaluate_checkpoint(cfg, out_dir, _provider(cfg))
+    print(format_results(summary["results"]))
+    return summary
+
+
+@TASKS.register("compare")
+def compare_task(cfg: DictConfig, out_dir: Path) -> dict:
+    _require(cfg, "compare", "train", "env", "reward", "randomization")
+    _provider(cfg)   # build the library once, before the runs start
+    from srbm.rl.compare import compare
+
+    summary = compare(cfg, out_dir)
+    for line in summary["report"]:
+        print(line)
+    return summary

@@ -1,0 +1,302 @@
+"""PPO with an LSTM policy (srbm.rl): configs, builders, the recurrent/GAE wiring, a short
+training run on a fixed seed (learning, resume, Ctrl-C), evaluation and the fig. 7 aggregation."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from conftest import REPO, cassie_xml, run_cli
+
+from srbm.rl import schema
+from srbm.rl.collector import COLLECTORS
+from srbm.rl.loss import LOSSES, make_optimizer
+from srbm.rl.metrics import FIRST_COLUMNS, read_csv
+from srbm.rl.models import NETWORKS, RunningNorm
+
+
+def _default_groups() -> set[str]:
+    defaults = OmegaConf.load(REPO / "conf/config.yaml").get("defaults", [])
+    return {next(iter(d)) for d in defaults if hasattr(d, "keys")}
+
+
+def _group(name: str, option: str) -> str:
+    """``name=option``, or ``+name=option`` while conf/config.yaml has no default for it."""
+    return f"{'' if name in _default_groups() else '+'}{name}={option}"
+
+
+def tiny(*extra: str) -> list[str]:
+    """A training of 256 steps per iteration: 2 workers x 2 robots x 64 steps, 2 sequences of
+    32 steps per robot, minibatches of 4 sequences, 2 epochs (4 Adam steps per iteration). The
+    critic's learning rate is 10x the paper's: with 4 steps per iteration, 3e-4 moves it too
+    little to see a trend over three iterations."""
+    return ["task=train", _group("train", "ppo"), f"robot.mjcf={cassie_xml()}", "seed=0",
+            "train.optim.critic_lr=3e-3",
+            "train.frames_per_iteration=256", "train.collector.workers=2", "train.collector.envs_per_worker=2",
+            "train.sgd.seq_len=32", "train.sgd.batch_size=4", "train.sgd.epochs=2", "train.progress=false",
+            "train.eval.every=0", "train.eval.speeds=[1.0]", "train.eval.steps=30", *extra]
+
+
+STEPS_PER_ITERATION = 4   # Adam steps of tiny(): 8 sequences / 4 per minibatch x 2 epochs
+
+
+# ---------------------------------------------------------------------- configs and builders
+def _kwargs(fn, skip: int) -> set[str]:
+    params = list(inspect.signature(fn).parameters.values())[skip:]
+    return {p.name for p in params}
+
+
+def test_schemas_match_builder_arguments():
+    """Every builder takes exactly its schema's fields (besides ``kind``), as in TorchRL's
+    TestConfigClassParity: a field the builder ignores, or an argument no config can set, fails."""
+    def fields(cls):
+        return {f.name for f in dataclasses.fields(cls)} - {"kind"}
+
+    for name, fn in NETWORKS.items():
+        assert _kwargs(fn, 3) == fields(schema.NetworkConfig), name
+    for name, fn in LOSSES.items():
+        assert _kwargs(fn, 2) == fields(schema.LossConfig), name
+    for name, fn in COLLECTORS.items():
+        assert _kwargs(fn, 4) == fields(schema.CollectorConfig), name
+    assert _kwargs(make_optimizer, 2) == fields(schema.OptimConfig)
+
+
+def test_default_config_is_the_papers(compose):
+    cfg = compose("task=train", _group("train", "ppo"))
+    t = cfg.train
+    assert t.loss.gamma == 0.95 and t.optim.eps == 1e-6                       # table I
+    assert t.optim.actor_lr == 3e-4 and t.optim.critic_lr == 3e-4
+    assert t.optim.max_grad_norm == 0.05                                       # "gradient update clipping"
+    assert t.sgd.batch_size == 64 and t.sgd.epochs == 5 and t.frames_per_iteration == 50_000
+    assert t.model.actor.kind == "lstm" and t.model.actor.num_layers == 2 and t.model.actor.hidden_size == 128
+    assert cfg.reward.name == "reference"
+    with pytest.raises(Exception, match="epoch"):
+        compose("task=train", _group("train", "ppo"), "train.sgd.epoch=3")    # a typo fails on composing
+
+
+def test_ablate_zeroes_weights_and_rejects_unknown_terms(compose):
+    from srbm.rl.trainer import ablate
+    from srbm.tasks import ConfigError
+
+    reward = compose("task=train", _group("train", "ppo")).reward
+    out = ablate(reward, ["clock", "foot_x"])
+    assert out.terms.clock.weight == 0.0 and out.terms.foot_x.weight == 0.0
+    assert out.terms.velocity_x.weight == reward.terms.velocity_x.weight
+    with pytest.raises(ConfigError, match="no term 'clok'"):
+        ablate(reward, ["clok"])
+
+
+def test_running_norm_matches_batch_statistics():
+    norm = RunningNorm(3)
+    rng = np.random.default_rng(0)
+    batches = [rng.normal([1.0, -2.0, 5.0], [0.5, 2.0, 0.1], size=(n, 3)) for n in (7, 100, 33)]
+    for b in batches:
+        norm.update(torch.tensor(b, dtype=torch.float32))
+    allx = np.concatenate(batches)
+    assert np.allclose(norm.mean.numpy(), allx.mean(0), atol=1e-5)
+    assert np.allclose(norm.var.numpy(), allx.var(0), rtol=1e-4)
+    z = norm(torch.tensor(allx, dtype=torch.float32)).numpy()
+    assert np.allclose(z.mean(0), 0.0, atol=1e-4) and np.allclose(z.std(0), 1.0, atol=1e-3)
+
+
+def test_recurrent_log_probs_and_gae_values_match_the_collected_steps(compose):
+    """Across episode resets inside a batch: log-probs and values recomputed over sequences
+    under recurrent mode equal the step-by-step ones, and GAE's next-step values equal the
+    values of the following steps."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from srbm.env.synthetic import SyntheticProvider
+    from srbm.rl.collector import env_factory
+    from srbm.rl.loss import make_loss
+    from srbm.rl.models import make_models
+    from srbm.rl.trainer import recurrent
+
+    torch.manual_seed(0)
+    cfg = compose("task=train", _group("train", "ppo"))
+    factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
+                          cfg.train.model)
+    env = factory(num_envs=3, seed=1, seed_torch=False)
+    models = make_models(cfg.train.model, 44, env.action_spec_unbatched)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        data = env.rollout(60, models.collect_policy, break_when_any_done=False)
+    env.close()
+    assert int(data["is_init"][:, 1:].sum()) > 0, "the test needs resets inside the batch"
+    logp, value = data["action_log_prob"].clone(), data["state_value"].clone()
+    chunk = data[:, 20:50].clone()                # sequences that start mid-episode
+    with torch.no_grad(), recurrent():
+        recomputed = models.actor.get_dist(chunk).log_prob(chunk["action"])
+        models.critic(chunk)
+    assert torch.allclose(recomputed.unsqueeze(-1) if recomputed.dim() < logp.dim() else recomputed,
+                          logp[:, 20:50], atol=1e-4)
+    assert torch.allclose(chunk["state_value"], value[:, 20:50], atol=1e-5)
+
+    loss = make_loss(cfg.train.loss, models.actor, models.critic)
+    del data["state_value"]
+    with torch.no_grad(), recurrent():
+        loss.advantage(data)
+    assert torch.allclose(data["state_value"], value, atol=1e-5)
+    done = data["next", "done"][:, :-1]
+    nxt = data["next", "state_value"][:, :-1]
+    assert torch.allclose(nxt[~done], value[:, 1:][~done], atol=1e-5)
+
+
+# ---------------------------------------------------------------------- short training runs
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """Two iterations (512 steps) on seed 0 through the CLI; a final evaluation is recorded."""
+    run = tmp_path_factory.mktemp("train") / "run"
+    t0 = time.perf_counter()
+    proc = run_cli(*tiny("train.total_frames=512", f"hydra.run.dir={run}"))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return run, time.perf_counter() - t0
+
+
+def test_short_training_learns_and_resumes(trained, tmp_path):
+    run, _ = trained
+    rows = read_csv(run / "metrics.csv")
+    assert [int(r["iteration"]) for r in rows] == [1, 2]
+    assert [int(r["env_steps"]) for r in rows] == [256, 512]
+    for col in (*FIRST_COLUMNS, "loss_objective", "loss_critic", "kl_approx", "steps_per_s", "reward_clock",
+                "reward_velocity_x"):
+        assert col in rows[0], col
+    assert all(math.isfinite(r["mean_episode_length"]) and r["steps_per_s"] > 0 for r in rows)
+    assert (run / "metrics.rrd").stat().st_size > 0 and (run / "checkpoint.pt").is_file()
+    assert list((run / "eval").glob("final_speed_1.00.rrd"))
+
+    resumed = tmp_path / "resumed"
+    proc = run_cli(*tiny("train.total_frames=768", f"train.resume={run}", f"hydra.run.dir={resumed}"))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows3 = read_csv(resumed / "metrics.csv")
+    assert [int(r["iteration"]) for r in rows3] == [1, 2, 3]
+    assert rows3[:2] == rows                                        # the history is carried over
+    state = torch.load(resumed / "checkpoint.pt", weights_only=False)
+    assert state["iteration"] == 3 and state["env_steps"] == 768
+    steps = {int(s["step"]) for s in state["optimizer"]["state"].values()}
+    assert steps == {3 * STEPS_PER_ITERATION}                       # Adam continued, not restarted
+
+    # learning on the fixed seed: the critic fits within every iteration, and its loss at the
+    # end of the third iteration is well below its loss at the start of the first; the policy's
+    # clipped surrogate falls below its value at the collection policy (0)
+    for r in rows3:
+        assert r["loss_critic_last_epoch"] < r["loss_critic_first_epoch"], r["iteration"]
+        assert r["loss_objective"] < 0, r["iteration"]
+    assert rows3[-1]["loss_critic_last_epoch"] < 0.8 * rows3[0]["loss_critic_first_epoch"]
+
+
+def test_eval_reports_tracking_errors_and_records(trained, tmp_path):
+    import json
+
+    run, _ = trained
+    proc = run_cli("task=eval", _group("train", "ppo"), f"checkpoint={run}", "speed=1.5",
+                   "train.eval.steps=30", f"robot.mjcf={cassie_xml()}", f"hydra.run.dir={tmp_path}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    (result,) = summary["results"]
+    assert result["speed"] == 1.5 and 1 <= result["steps"] <= 30
+    for key in ("vx_error", "orientation_error_deg", "angular_momentum_error", "foot_x_error"):
+        assert math.isfinite(result[key]) and result[key] >= 0
+    rrd = Path(result["recording"])
+    assert rrd.is_file()
+    rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+    if rerun:
+        check = subprocess.run([rerun, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60)
+        assert check.returncode == 0, check.stderr
+    assert "vx" in proc.stdout or "v_x" in proc.stdout
+
+
+def test_eval_needs_a_checkpoint():
+    proc = run_cli("task=eval", _group("train", "ppo"))
+    assert proc.returncode == 2 and "checkpoint=PATH" in proc.stderr
+
+
+def test_ctrl_c_saves_a_checkpoint_and_exits(tmp_path):
+    run = tmp_path / "run"
+    env = dict(os.environ, OMP_NUM_THREADS="1", RERUN_ANALYTICS="0")
+    proc = subprocess.Popen([sys.executable, "-m", "srbm", *tiny("train.total_frames=1000000", "train.rerun=false",
+                                                                "train.checkpoint_every=1000", f"hydra.run.dir={run}")],
+                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (run / "metrics.csv").is_file():
+            time.sleep(0.2)
+        assert (run / "metrics.csv").is_file(), "no iteration finished"
+        os.killpg(proc.pid, signal.SIGINT)          # what a terminal's Ctrl-C does: the whole group
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err[-3000:]
+    assert "saved" in err and "train.resume=" in err
+    state = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert state["iteration"] >= 1 and state["iteration"] == len(read_csv(run / "metrics.csv"))
+
+
+# ---------------------------------------------------------------------- fig. 7 and sweeps
+def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
+    from srbm.rl.compare import aggregate, forwarded_overrides, steps_to_stable
+    from srbm.rl.metrics import write_csv
+
+    assert steps_to_stable([1, 2, 3, 4, 5], [100, 246, 250, 249, 250], 245, 3) == 2
+    assert steps_to_stable([1, 2, 3, 4], [246, 250, 100, 250], 245, 3) is None
+    step = 100_000
+    for reward, rise in (("reference", 8), ("reference_free", 20)):
+        for seed in (0, 1):
+            lengths = [min(250.0, 20 + 230 * i / (rise + seed)) for i in range(1, 31)]
+            write_csv(tmp_path / f"{reward}_seed{seed}" / "metrics.csv",
+                      [{"iteration": i + 1, "env_steps": (i + 1) * step, "mean_episode_length": v,
+                        "mean_return": v / 10, "wall_time_s": i} for i, v in enumerate(lengths)])
+    out = aggregate(tmp_path, ["reference", "reference_free"], [0, 1], 250, 0.98, 3)
+    ref, free = out["rewards"]["reference"], out["rewards"]["reference_free"]
+    assert ref["steps_to_stable"][0] < ref["steps_to_stable"][1] < free["steps_to_stable"][0]
+    assert out["sample_efficiency_ratio"] > 2
+    curves = (tmp_path / "curves.csv").read_text().splitlines()
+    assert curves[0] == "reward,seed,iteration,env_steps,mean_episode_length,mean_return" and len(curves) == 121
+    assert (tmp_path / "fig7.png").stat().st_size > 10_000
+
+    kept, plus = forwarded_overrides(["+reward=reference", "train.total_frames=1e6", "seed=3", "task=compare",
+                                      "hydra/launcher=joblib", "hydra.run.dir=x", "train.resume=y"])
+    assert kept == ["train.total_frames=1e6"] and plus
+
+
+@pytest.mark.parametrize("sweep,jobs", [("ablation_rewards", 14), ("seeds", 5)])
+def test_sweep_configs_compose(sweep, jobs, monkeypatch):
+    """Every job of the sweep composes (the sweep's search path is relative to the repo root)."""
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from srbm.config import register_configs
+
+    register_configs()
+    monkeypatch.chdir(REPO)
+    extra = [] if "train" in _default_groups() else ["+train=ppo"]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(REPO / "sweeps"), version_base="1.3"):
+            cfg = compose(config_name=sweep, overrides=extra, return_hydra_config=True)
+            params = [f"{k}={v}" for k, v in cfg.hydra.sweeper.params.items()]
+            batches = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(params), None)
+            assert len(batches[0]) == jobs
+            for job in batches[0]:
+                c = compose(config_name=sweep, overrides=[*extra, *job])
+                assert c.task == "train" and c.train.total_frames > 0
+                if c.train.ablate_terms:
+                    from srbm.rl.trainer import ablate
+                    ablate(c.reward, c.train.ablate_terms)     # every ablated name is a real term
+    finally:
+        GlobalHydra.instance().clear()
