@@ -7,7 +7,7 @@ import pytest
 from srbm.sim import RigidBody, exp_quaternion
 from srbm.to import quaternion as cq
 from srbm.to.transcription import Mode, RobotParams, Transcription
-from srbm.to.verify import qmul, rotmat
+from srbm.to.verify import rotmat
 
 INERTIA = np.array([[2.2325, 0.0, -0.3871], [0.0, 1.8745, 0.0], [-0.3871, 0.0, 0.8640]])
 MASS = 33.312

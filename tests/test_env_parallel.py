@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 
-import pytest
 import torch
 from torchrl.envs import ParallelEnv
 from torchrl.envs.utils import check_env_specs

@@ -17,8 +17,6 @@ themselves) and writes to ``output_dir``
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -29,6 +27,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from srbm.env.cassie_env import TERMINATION_REASONS
+from srbm.io import atomic_write_json as write_json_atomic
 from srbm.registry import Registry
 
 Policy = Callable[[Any], Any]
@@ -194,29 +193,3 @@ def _record(env, frames, path: Path, summary: dict) -> None:
     rec.log("summary", rr.TextDocument(json.dumps(summary, indent=2), media_type="text/markdown"),
             static=True)
     rec.flush()
-
-
-def write_json_atomic(path: Path, data: dict) -> Path:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2, default=_json_default)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -263,28 +263,11 @@ def rollout_blueprint(entity: str = "eval", r: dict[str, Any] | None = None, sid
 
 def record_rollout(r: dict[str, Any], path: str | Path, side_offset: float = 1.0, title: str | None = None) -> Path:
     """Write one rollout to a new ``.rrd`` (temp file, then renamed into place)."""
-    import os
+    from srbm.viz.rerun_trajectory import write_recording
 
-    import rerun as rr
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:8]}.partial.rrd")
-    rec = rr.RecordingStream("srbm", recording_id=f"eval-{uuid.uuid4()}")
-    try:
-        rec.save(tmp)
-        rec.send_blueprint(rollout_blueprint("eval", r, side_offset), make_active=True, make_default=True)
-        if title:
-            rec.send_recording_name(title)
-        log_rollout(rec, r, side_offset)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, path)
-    except BaseException:
-        rec.disconnect()
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    return write_recording(path, lambda rec: log_rollout(rec, r, side_offset),
+                           rollout_blueprint("eval", r, side_offset), recording_id=f"eval-{uuid.uuid4()}",
+                           title=title)
 
 
 def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | None, side_offset: float,

@@ -391,7 +391,7 @@ class SpinJump(Segment):
         disp = np.r_[rot2(h0) @ np.array([dx, dy]), 0.0]
         t0 = start.time
         base = np.array([start.position[0], start.position[1], z_s])
-        t_a, t_b, t_c = t0 + t_push, t0 + t_push + t_up, t0 + t_push + t_up + t_down
+        t_a, t_c = t0 + t_push, t0 + t_push + t_up + t_down
         flight = t_up + t_down
         a_push = v0 / t_push
 

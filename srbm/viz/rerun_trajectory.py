@@ -380,7 +380,7 @@ def record_trajectory(traj: Trajectory, path: str | os.PathLike, recording_id: s
 
     timeline = log_kwargs.get("timeline", "time")
     entity = log_kwargs.get("entity", "maneuver")
-    return _record(path, log, trajectory_blueprint(traj, entity, timeline),
+    return write_recording(path, log, trajectory_blueprint(traj, entity, timeline),
                    recording_id, application_id, title)
 
 
@@ -394,12 +394,15 @@ def record_library(trajectories: Sequence[Trajectory], labels: Sequence[str],
 
     timeline = log_kwargs.get("timeline", "time")
     root = log_kwargs.get("root", LIBRARY_ROOT)
-    return _record(path, log, library_blueprint(trajectories, labels, timeline, root),
+    return write_recording(path, log, library_blueprint(trajectories, labels, timeline, root),
                    recording_id, application_id, title)
 
 
-def _record(path, log, blueprint, recording_id, application_id, title) -> Path:
-    """Save to a temp file beside ``path`` (save before logging), then rename into place."""
+def write_recording(path, log, blueprint, recording_id=None, application_id="srbm", title=None) -> Path:
+    """A new recording at ``path``: ``log(rec)`` fills it, ``blueprint`` lays the viewer out.
+
+    Saved to a temp file beside ``path`` (``save`` before logging), renamed into place at the end;
+    on any error the temp file is removed and nothing appears under ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:8]}.partial.rrd")
