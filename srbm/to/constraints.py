@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from srbm.registry import Registry
 from srbm.to import quaternion as quat
@@ -184,6 +183,3 @@ def build_terms(constraints_cfg) -> list:
             raise ValueError(f"constraint {key!r}: {exc}") from None
     return terms
 
-
-def headings_numeric(headings) -> np.ndarray:
-    return np.array([float(h) for h in headings])
