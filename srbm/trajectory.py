@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from srbm.io import atomic_write_bytes
+from srbm.io import atomic_write_bytes, json_default
 
 ARRAY_FIELDS = ("t", "p", "q", "v", "w", "contact", "foot_pos", "foot_force", "mode_index", "inertia")
 FORCE_INTERPOLATION = "linear within a mode (piecewise-linear collocation)"
@@ -146,7 +146,7 @@ class Trajectory:
         arrays["modes"] = np.array(self.modes)
         arrays["scalars"] = np.array([self.mass, self.gravity])
         header = {"meta": self.meta, "force_interpolation": FORCE_INTERPOLATION, "format": 1}
-        arrays["header_json"] = np.array(json.dumps(header, default=_json_default))
+        arrays["header_json"] = np.array(json.dumps(header, default=json_default))
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         return atomic_write_bytes(path, buffer.getvalue())
@@ -173,10 +173,3 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     theta = np.arccos(min(dot, 1.0))
     return (np.sin((1 - s) * theta) * q0 + np.sin(s * theta) * q1) / np.sin(theta)
 
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

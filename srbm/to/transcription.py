@@ -144,6 +144,8 @@ class Transcription:
         if self.knots < 3:
             raise ValueError(f"knots per mode must be at least 3, got {self.knots}")
         self.params = {name: ca.SX.sym(name) for name in self.parameter_names}
+        self._inertia = ca.DM(self.robot.inertia)
+        self._inertia_inv = ca.DM(np.linalg.inv(self.robot.inertia))
         self.vars: list[ModeVars] = []
         offset = 0
         for m, mode in enumerate(self.modes):
@@ -234,8 +236,7 @@ class Transcription:
     def derivatives(self, mv: ModeVars, k: int):
         """Linear acceleration (world) and angular acceleration (body) at knot k."""
         g = self.robot.gravity
-        inertia = ca.DM(self.robot.inertia)
-        inertia_inv = ca.DM(np.linalg.inv(self.robot.inertia))
+        inertia, inertia_inv = self._inertia, self._inertia_inv
         q, w = mv.get("q", k), mv.get("w", k)
         force, moment = self.wrench_terms(mv, k)
         accel = g * force + ca.vertcat(0, 0, -g)
