@@ -263,6 +263,8 @@ def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
     ref, free = out["rewards"]["reference"], out["rewards"]["reference_free"]
     assert ref["steps_to_stable"][0] < ref["steps_to_stable"][1] < free["steps_to_stable"][0]
     assert out["sample_efficiency_ratio"] > 2
+    assert ref["wall_time_s"][0] == 29 and ref["steps_per_s"][1] == pytest.approx(30 * step / 29)
+    assert ref["best_mean_episode_length"] == 250
     curves = (tmp_path / "curves.csv").read_text().splitlines()
     assert curves[0] == "reward,seed,iteration,env_steps,mean_episode_length,mean_return" and len(curves) == 121
     assert (tmp_path / "fig7.png").stat().st_size > 10_000

@@ -153,7 +153,7 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
                 continue
             rows = read_csv(path)
             c = {k: np.array([r[k] for r in rows]) for k in
-                 ("iteration", "env_steps", "mean_episode_length", "mean_return")}
+                 ("iteration", "env_steps", "mean_episode_length", "mean_return", "wall_time_s")}
             curves[reward][int(seed)] = c
             for i in range(len(rows)):
                 lines.append(f"{reward},{int(seed)},{int(c['iteration'][i])},{int(c['env_steps'][i])},"
@@ -167,6 +167,10 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
         per_seed = {seed: steps_to_stable(c["env_steps"], c["mean_episode_length"], threshold, consecutive)
                     for seed, c in runs.items()}
         entry: dict[str, Any] = {"seeds": sorted(runs), "steps_to_stable": per_seed}
+        # the cost of each run: wall time of its training (cumulative over resumes) and steps/s
+        entry["wall_time_s"] = {seed: float(c["wall_time_s"][-1]) for seed, c in runs.items()}
+        entry["steps_per_s"] = {seed: float(c["env_steps"][-1] / c["wall_time_s"][-1])
+                                for seed, c in runs.items() if c["wall_time_s"][-1] > 0}
         if runs:
             n = min(len(c["env_steps"]) for c in runs.values())
             steps = next(iter(runs.values()))["env_steps"][:n]
@@ -175,6 +179,7 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
             entry["mean_curve_steps_to_stable"] = steps_to_stable(steps, mean, threshold, consecutive)
             entry["env_steps"] = int(steps[-1]) if n else 0
             entry["final_mean_episode_length"] = float(mean[-1]) if n else math.nan
+            entry["best_mean_episode_length"] = float(np.nanmax(mean)) if n else math.nan
             reached = [v for v in per_seed.values() if v is not None]
             entry["seeds_stable"] = len(reached)
             entry["median_steps_to_stable"] = float(np.median(reached)) if len(reached) == len(runs) else None
@@ -200,7 +205,12 @@ def _report(result: dict[str, Any]) -> list[str]:
     for reward, e in result["rewards"].items():
         seeds = ", ".join(f"seed {s}: {_fmt(v)}" for s, v in e.get("steps_to_stable", {}).items())
         lines.append(f"{reward}: mean curve {_fmt(e.get('mean_curve_steps_to_stable'))} "
-                     f"(of {e.get('env_steps', 0):.3g}); {seeds}")
+                     f"(of {e.get('env_steps', 0):.3g}; final mean episode length "
+                     f"{e.get('final_mean_episode_length', math.nan):.1f}); {seeds}")
+        cost = ", ".join(f"seed {s}: {e['wall_time_s'][s]:.0f} s, {e['steps_per_s'].get(s, math.nan):.0f} steps/s"
+                         for s in e.get("wall_time_s", {}))
+        if cost:
+            lines.append(f"{reward}: wall time {cost}")
     if result.get("sample_efficiency_ratio"):
         lines.append(f"reference_free / reference steps to stable: {result['sample_efficiency_ratio']:.2f}x "
                      f"(paper: ~2.5x, 2.0e7 vs 0.8e7)")
