@@ -102,7 +102,8 @@ class Config:
     randomization: Any = None
     train: Any = None
     policy: Optional[str] = None
-    checkpoint: Optional[str] = None
+    checkpoint: Optional[str] = None                     # task=eval: a run directory or checkpoint.pt
+    resume: Optional[str] = None                         # task=train / compare: short for train.resume
 
 
 def maneuver_schema(kind: str, settings_cls) -> type:

@@ -196,6 +196,36 @@ def test_short_training_learns_and_resumes(trained, tmp_path):
     assert rows3[-1]["loss_critic_last_epoch"] < 0.8 * rows3[0]["loss_critic_first_epoch"]
 
 
+def _with(args: list[str], **values) -> list[str]:
+    """``args`` with ``key=value`` items replaced (``a__b`` is ``a.b``; Hydra refuses a key given twice)."""
+    dotted = {k.replace("__", "."): v for k, v in values.items()}
+    return [a for a in args if a.split("=", 1)[0] not in dotted] + [f"{k}={v}" for k, v in dotted.items()]
+
+
+def test_resume_meets_the_budget_in_steps_with_the_commands_learning_rate(trained, tmp_path):
+    run, _ = trained                                    # 2 iterations of 256 steps
+    resumed = tmp_path / "resumed"
+    args = _with(tiny(), train__frames_per_iteration=128, train__total_frames=700,
+                 train__optim__actor_lr=1e-4, hydra__run__dir=resumed)
+    proc = run_cli(*args, f"resume={run}")             # the top-level alias of train.resume
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = read_csv(resumed / "metrics.csv")
+    # 512 + 2 x 128 >= 700: whole iterations of the new size until the budget in steps is met
+    assert [int(r["env_steps"]) for r in rows] == [256, 512, 640, 768]
+    assert rows[-1]["lr_actor"] == pytest.approx(1e-4)
+    state = torch.load(resumed / "checkpoint.pt", weights_only=False)
+    lrs = [g["lr"] for g in state["optimizer"]["param_groups"]]
+    assert lrs == [pytest.approx(1e-4), pytest.approx(3e-3)]   # the command's, not the checkpoint's
+    assert all(r["steps_per_s"] > 0 and r["eval_s"] >= 0 for r in rows[2:])
+
+
+def test_resume_refuses_other_settings_in_one_line(trained, tmp_path):
+    run, _ = trained
+    proc = run_cli(*_with(tiny(), seed=3, hydra__run__dir=tmp_path / "x"), f"train.resume={run}")
+    assert proc.returncode == 2, proc.stderr[-3000:]
+    assert "seed (checkpoint 0, now 3)" in proc.stderr and "Traceback" not in proc.stderr
+
+
 def test_eval_reports_tracking_errors_and_records(trained, tmp_path):
     import json
 
@@ -243,6 +273,33 @@ def test_ctrl_c_saves_a_checkpoint_and_exits(tmp_path):
     assert "saved" in err and "train.resume=" in err
     state = torch.load(run / "checkpoint.pt", weights_only=False)
     assert state["iteration"] >= 1 and state["iteration"] == len(read_csv(run / "metrics.csv"))
+
+
+def test_compare_stops_on_a_signal_to_its_own_pid(tmp_path):
+    """``kill <pid of task=compare>``: the running training saves a checkpoint, and the next one
+    never starts."""
+    root = tmp_path / "cmp"
+    env = dict(os.environ, OMP_NUM_THREADS="1", RERUN_ANALYTICS="0")
+    args = _with(tiny("train.rerun=false", "train.checkpoint_every=1000", "train.compare.seeds=[0]"),
+                 task="compare", train__total_frames=1000000, hydra__run__dir=root)
+    proc = subprocess.Popen([sys.executable, "-m", "srbm", *args], cwd=REPO, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    first = root / "reference_seed0"
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (first / "metrics.csv").is_file():
+            time.sleep(0.2)
+        assert (first / "metrics.csv").is_file(), "no iteration finished"
+        proc.send_signal(signal.SIGTERM)            # the parent only, not its process group
+        out, err = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        subprocess.run(["pkill", "-KILL", "-f", str(root)], check=False)   # a training left behind
+    assert proc.returncode == 130, err[-3000:]
+    state = torch.load(first / "checkpoint.pt", weights_only=False)
+    assert state["iteration"] == len(read_csv(first / "metrics.csv")) >= 1
+    assert not (root / "reference_free_seed0").exists()
 
 
 # ---------------------------------------------------------------------- fig. 7 and sweeps

@@ -34,7 +34,7 @@ from omegaconf import DictConfig
 from srbm.io import atomic_write_json, atomic_write_text
 from srbm.rl.metrics import read_csv
 
-DROPPED_KEYS = ("task", "reward", "seed", "train.resume", "hydra")
+DROPPED_KEYS = ("task", "reward", "seed", "train.resume", "resume", "hydra")
 COLORS = {"reference": "tab:blue", "reference_free": "tab:orange"}
 
 
@@ -81,32 +81,53 @@ def _run_state(run_dir: Path, budget: int) -> str:
     return "partial" if (run_dir / "checkpoint.pt").is_file() else "new"
 
 
-def _run_child(cmd: list[str], env: dict[str, str]) -> subprocess.CompletedProcess:
-    """Run one training in the foreground. Ctrl-C reaches the child through the process group
-    and the child saves a checkpoint first, so this process only notes SIGINT / SIGTERM meanwhile
-    (``subprocess.run`` would otherwise kill the child on KeyboardInterrupt)."""
+def _run_child(cmd: list[str], env: dict[str, str]) -> int:
+    """Run one training and return its exit code. The child runs in a session of its own, so a
+    terminal's Ctrl-C reaches only this process, which passes every SIGINT / SIGTERM / SIGHUP on
+    to the child exactly once: the first makes it save a checkpoint and stop, a second stops it
+    at once (the training's own semantics). ``kill <this pid>`` therefore stops the experiment
+    too, not only a Ctrl-C in the terminal. Raises KeyboardInterrupt once the child has stopped
+    on such a signal, even if it had finished its work already."""
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread():
-        return subprocess.run(cmd, env=env)
-    def note(signum, frame):   # not SIG_IGN: that would be inherited by the child
-        print(f"srbm: compare: signal {signum}; waiting for the running training to save and stop",
-              file=sys.stderr, flush=True)
+        return subprocess.run(cmd, env=env).returncode
+    child = subprocess.Popen(cmd, env=env, start_new_session=True)
+    stopped: list[int] = []
 
-    old = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    def forward(signum, frame):
+        stopped.append(signum)
+        print(f"\nsrbm: compare: signal {signum}; passed on to the running training, which saves and stops",
+              file=sys.stderr, flush=True)
+        try:
+            child.send_signal(signal.SIGINT if signum == signal.SIGINT else signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    old = {sig: signal.signal(sig, forward) for sig in sigs}
     try:
-        return subprocess.run(cmd, env=env)
+        while True:
+            try:
+                code = child.wait()
+                break
+            except KeyboardInterrupt:   # a handler of ours never raises; this is belt and braces
+                continue
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+    if stopped:
+        raise KeyboardInterrupt
+    return code
 
 
 def compare(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     from hydra.core.hydra_config import HydraConfig
 
     ccfg = cfg.train.compare
-    root = Path(cfg.train.resume).expanduser() if cfg.train.get("resume") else Path(out_dir)
+    resume = cfg.train.get("resume") or cfg.get("resume")
+    root = Path(resume).expanduser() if resume else Path(out_dir)
     root.mkdir(parents=True, exist_ok=True)
     overrides, plus_reward = forwarded_overrides(list(HydraConfig.get().overrides.task))
     budget = int(cfg.train.total_frames)
@@ -124,11 +145,11 @@ def compare(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
                 cmd.append(f"train.resume={run_dir}")
             print(f"srbm: compare: {'resuming' if state == 'partial' else 'starting'} {run_dir.name}",
                   file=sys.stderr, flush=True)
-            proc = _run_child(cmd, env)
-            if proc.returncode == 130 or proc.returncode == -2:
+            code = _run_child(cmd, env)
+            if code in (130, -2):
                 raise KeyboardInterrupt
-            if proc.returncode != 0:
-                raise RuntimeError(f"training run {run_dir.name} failed (exit {proc.returncode}); "
+            if code != 0:
+                raise RuntimeError(f"training run {run_dir.name} failed (exit {code}); "
                                    f"command: {' '.join(cmd)}")
     summary = aggregate(root, list(ccfg.rewards), list(ccfg.seeds), int(cfg.env.episode_steps),
                         float(ccfg.stable.fraction), int(ccfg.stable.consecutive))

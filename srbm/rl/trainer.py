@@ -105,8 +105,35 @@ def sizes(tcfg) -> tuple[int, int, int]:
     return n, steps, n * steps
 
 
+# settings a resumed run must share with its checkpoint (the budget, collector sizes, learning
+# rates, evaluation and logging may change)
+RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "reference.library", "train.ablate_terms")
+
+
+def resume_mismatches(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
+    """``key (checkpoint A, now B)`` for every RESUME_MUST_MATCH key whose values differ."""
+    def get(tree, dotted):
+        for part in dotted.split("."):
+            if not isinstance(tree, dict) or part not in tree:
+                return None
+            tree = tree[part]
+        return tree
+
+    out = []
+    for key in RESUME_MUST_MATCH:
+        a, b = get(saved, key), get(current, key)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            out.append(f"{key}." + ", ".join(sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))))
+        else:
+            out.append(f"{key} (checkpoint {a!r}, now {b!r})")
+    return out
+
+
 class _Interrupts:
-    """SIGINT / SIGTERM: immediate while collecting, deferred to the end of an update."""
+    """SIGINT / SIGTERM: immediate while collecting, deferred to the end of an update or of the
+    collector's start-up (its worker processes must exist to be shut down)."""
 
     def __init__(self) -> None:
         self.phase = "setup"
@@ -125,7 +152,7 @@ class _Interrupts:
         self._old.clear()
 
     def _handle(self, signum, frame) -> None:
-        if self.phase != "update" or self.requested:
+        if self.phase not in ("update", "startup") or self.requested:
             raise KeyboardInterrupt
         self.requested = True
         print("\nsrbm: stopping after this update (a checkpoint follows); press Ctrl-C again to stop now, "
@@ -162,15 +189,19 @@ class Trainer:
         self.optim = make_optimizer(self.models.actor, self.models.critic,
                                     **OmegaConf.to_container(self.tcfg.optim, resolve=True))
         self.robots, self.steps_per_robot, self.frames_per_iteration = sizes(self.tcfg)
-        self.iterations = max(1, math.ceil(int(self.tcfg.total_frames) / self.frames_per_iteration))
 
         self.iteration = 0
         self.env_steps = 0
         self.wall_time = 0.0
         self.rows: list[dict[str, Any]] = []
         self.resumed_from: str | None = None
-        if self.tcfg.get("resume"):
-            self._resume(self.tcfg.resume)
+        resume = self.tcfg.get("resume") or cfg.get("resume")
+        if resume:
+            self._resume(resume)
+        # the budget is in environment steps: whole iterations until env_steps >= total_frames
+        # (at least one for a new run), so a resume with other collector sizes still meets it
+        remaining = max(int(self.tcfg.total_frames) - self.env_steps, 0 if resume else 1)
+        self.iterations = self.iteration + math.ceil(remaining / self.frames_per_iteration)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint_state(self) -> dict[str, Any]:
@@ -204,8 +235,15 @@ class Trainer:
             raise ConfigError(f"train.model differs from the checkpoint's ({file}): {state['model_config']}")
         if state.get("reward_terms") != self.term_names:
             raise ConfigError(f"the reward terms differ from the checkpoint's ({file}): {state.get('reward_terms')}")
+        differ = resume_mismatches(state.get("config") or {}, OmegaConf.to_container(self.cfg, resolve=True))
+        if differ:
+            raise ConfigError(f"resuming {file} needs the run's own settings; these differ: {'; '.join(differ)}. "
+                              "Pass the checkpoint's values, or start a new run")
         self.models.load_state_dict(state["models"])
         self.optim.adam.load_state_dict(state["optimizer"])
+        # the command's learning rates and Adam epsilon apply (and are what metrics.csv logs)
+        for group, lr in zip(self.optim.adam.param_groups, (self.tcfg.optim.actor_lr, self.tcfg.optim.critic_lr)):
+            group["lr"], group["eps"] = float(lr), float(self.tcfg.optim.eps)
         torch.set_rng_state(state["torch_rng"])
         self.iteration = int(state["iteration"])
         self.env_steps = int(state["env_steps"])
@@ -312,7 +350,8 @@ class Trainer:
                          title=f"train {reward_name} seed {int(self.cfg.seed)}")
         self.rows = log.rows
         interrupts = _Interrupts()
-        bar = tqdm(total=self.iterations * self.frames_per_iteration, initial=self.env_steps, unit="step",
+        bar = tqdm(total=self.env_steps + (self.iterations - self.iteration) * self.frames_per_iteration,
+                   initial=self.env_steps, unit="step",
                    unit_scale=True, dynamic_ncols=True, disable=not bool(tcfg.progress), file=sys.stderr,
                    desc=f"{reward_name} seed {int(self.cfg.seed)}", mininterval=1.0)
         collector = None
@@ -323,11 +362,13 @@ class Trainer:
         try:
             interrupts.install()
             if self.iteration < self.iterations:
-                interrupts.phase = "collect"
+                interrupts.phase = "startup"   # deferred like an update: the workers must be shut down
                 collector = make_collector(tcfg.collector, self.factory, self.models.collect_policy,
                                            self.frames_per_iteration, worker_seed(int(self.cfg.seed), self.iteration))
                 torch.set_num_threads(1)
                 batches = iter(collector)
+                if interrupts.requested:
+                    raise KeyboardInterrupt
             while self.iteration < self.iterations:
                 t0 = time.perf_counter()
                 interrupts.phase = "collect"
@@ -347,11 +388,12 @@ class Trainer:
                 self.env_steps += self.frames_per_iteration
                 if eval_every > 0 and self.iteration % eval_every == 0 and self.iteration < self.iterations:
                     row.update(self._training_eval())
-                elapsed = time.perf_counter() - t0
+                t3 = time.perf_counter()
                 self.wall_time = wall_base + time.perf_counter() - wall_start
+                # steps/s of training (collection + update); the evaluation's time is eval_s
                 row.update(iteration=self.iteration, env_steps=self.env_steps, wall_time_s=self.wall_time,
-                           collect_s=t1 - t0, update_s=t2 - t1, iteration_s=elapsed,
-                           steps_per_s=self.frames_per_iteration / elapsed,
+                           collect_s=t1 - t0, update_s=t2 - t1, eval_s=t3 - t2, iteration_s=t3 - t0,
+                           steps_per_s=self.frames_per_iteration / (t2 - t0),
                            collect_steps_per_s=self.frames_per_iteration / (t1 - t0),
                            lr_actor=float(tcfg.optim.actor_lr), lr_critic=float(tcfg.optim.critic_lr))
                 log.append(row)
