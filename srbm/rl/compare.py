@@ -108,12 +108,7 @@ def _run_child(cmd: list[str], env: dict[str, str]) -> int:
     sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     old = {sig: signal.signal(sig, forward) for sig in sigs}
     try:
-        while True:
-            try:
-                code = child.wait()
-                break
-            except KeyboardInterrupt:   # a handler of ours never raises; this is belt and braces
-                continue
+        code = child.wait()
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)

@@ -389,7 +389,7 @@ class Trainer:
                 if eval_every > 0 and self.iteration % eval_every == 0 and self.iteration < self.iterations:
                     row.update(self._training_eval())
                 t3 = time.perf_counter()
-                self.wall_time = wall_base + time.perf_counter() - wall_start
+                self.wall_time = wall_base + t3 - wall_start
                 # steps/s of training (collection + update); the evaluation's time is eval_s
                 row.update(iteration=self.iteration, env_steps=self.env_steps, wall_time_s=self.wall_time,
                            collect_s=t1 - t0, update_s=t2 - t1, eval_s=t3 - t2, iteration_s=t3 - t0,
