@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import os
 import time
 from pathlib import Path
@@ -32,6 +31,7 @@ import numpy as np
 import torch
 
 from srbm.env.synthetic import SyntheticProvider
+from srbm.io import atomic_write_json
 
 BENCH_OVERRIDES = {
     "init": {"random_phase": False, "velocity_fraction": 0.0, "velocity_noise": 0.0,
@@ -163,8 +163,7 @@ def main(argv=None) -> dict:
         print(f"ParallelEnv, {p['workers']} workers x {p['num_envs_per_worker']} robots: "
               f"{p['env_policy_steps_per_s']:8.1f} policy steps/s")
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(result, fh, indent=2)
+        atomic_write_json(args.json, result)
     return result
 
 

@@ -14,35 +14,28 @@ the worker processes (about 5-10 s); the last row is the steady state.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
 from pathlib import Path
 
+from srbm.io import atomic_write_json
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def compose(overrides: list[str]):
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    """The training config: the defaults conf/config.yaml lacks (``+group=``) before ``overrides``."""
     from omegaconf import OmegaConf
 
-    from srbm.config import register_configs
+    from srbm.bench.solve import compose as compose_config
 
-    register_configs()
     defaults = OmegaConf.load(REPO / "conf/config.yaml").get("defaults", [])
     groups = {next(iter(d)) for d in defaults if hasattr(d, "keys")}
     base = [f"{'' if g in groups else '+'}{g}={v}" for g, v in
             (("train", "ppo"), ("env", "cassie"), ("reward", "reference"), ("randomization", "paper"))
             if not any(o.lstrip("+").startswith(f"{g}=") for o in overrides)]
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-            return hydra_compose(config_name="config", overrides=["task=train", *base, *overrides])
-    finally:
-        GlobalHydra.instance().clear()
+    return compose_config(["task=train", *base, *overrides])
 
 
 def main(argv=None) -> dict:
@@ -91,7 +84,7 @@ def main(argv=None) -> dict:
     for budget in (1e6, 1e7, 2.5e7):
         print(f"  {budget:.1e} steps per run -> {budget / sps / 3600:6.1f} h per run at {sps:.0f} steps/s")
     if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+        atomic_write_json(args.json, result)
     return result
 
 

@@ -158,7 +158,7 @@ class CassieEnv(EnvBase):
         self._ref_batch = None
         self._noisy_qpos = np.array([self.layout.joint_qpos[j] for j in cfg.init.noisy_joints], dtype=int)
         self.last_state: StepState | None = None
-        self.last_diverged = np.zeros(n, dtype=bool)
+        self.last_reward_values: dict[str, np.ndarray] = {}   # each term's raw value at the last step
         self._make_specs()
         self._set_seed(seed)
         for i in range(n):
@@ -213,8 +213,7 @@ class CassieEnv(EnvBase):
     def reference_at(self, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Each robot's reference at its episode time (or at ``times`` (N,)), stacked (N, ...)."""
         t = self._t0 + (self._time if times is None else np.asarray(times, float))
-        key = tuple(id(ref) for ref in self._refs)
-        if self._ref_batch is None or self._ref_batch[0] != key:
+        if self._ref_batch is None:   # rebuilt only after a reset changed some robot's reference
             unique: dict[int, int] = {}
             refs, which = [], []
             for ref in self._refs:
@@ -222,8 +221,8 @@ class CassieEnv(EnvBase):
                     unique[id(ref)] = len(refs)
                     refs.append(ref)
                 which.append(unique[id(ref)])
-            self._ref_batch = (key, ReferenceBatch(refs, self.clock_smoothing), np.asarray(which))
-        _, batch, which = self._ref_batch
+            self._ref_batch = (ReferenceBatch(refs, self.clock_smoothing), np.asarray(which))
+        batch, which = self._ref_batch
         return batch.at(t, which)
 
     # ------------------------------------------------------------------ reset
@@ -258,6 +257,8 @@ class CassieEnv(EnvBase):
         self.sim.reset(i, qpos, qvel, self.sim.nominal_motor)
 
         self._speed[i] = speed
+        if self._refs[i] is not ref:
+            self._ref_batch = None
         self._refs[i] = ref
         self._t0[i] = t0
         self._time[i] = 0.0
@@ -271,7 +272,6 @@ class CassieEnv(EnvBase):
         for i in range(self.num_envs):
             if mask is None or mask[i]:
                 self._reset_robot(i)
-                self.last_diverged[i] = False
         state = self._state(self._prev_action, self._prev_action)
         self.last_state = state
         n = self.num_envs
@@ -296,8 +296,7 @@ class CassieEnv(EnvBase):
         self._steps += 1
         state = self._state(action, self._prev_action)
         self.last_state = state
-        self.last_diverged = diverged
-        reward, contributions, _ = self.rewards.compute(state)
+        reward, contributions, self.last_reward_values = self.rewards.compute(state)
         reasons = self._termination(state, diverged)
         terminated = reasons > 0
         truncated = (self._steps >= self.episode_steps) & ~terminated
@@ -343,14 +342,9 @@ class CassieEnv(EnvBase):
 
     def _termination(self, state: StepState, diverged: np.ndarray) -> np.ndarray:
         tilt = np.arccos(np.clip(state.pelvis_rot[:, 2, 2], -1.0, 1.0))
-        reasons = np.zeros(self.num_envs, dtype=np.int64)
-        # the first reason that applies, in TERMINATION_REASONS order
-        for code, flag in reversed(list(enumerate([
-                None, diverged, state.fall_contact, state.pelvis_pos[:, 2] < self._min_height,
-                tilt > self._max_tilt]))):
-            if flag is not None:
-                reasons = np.where(flag, code, reasons)
-        return reasons
+        # the first reason that applies, in TERMINATION_REASONS order (0: none)
+        flags = [diverged, state.fall_contact, state.pelvis_pos[:, 2] < self._min_height, tilt > self._max_tilt]
+        return np.select(flags, np.arange(1, len(flags) + 1), 0).astype(np.int64)
 
     def _to_td(self, out: dict[str, Any]) -> TensorDict:
         cpu = self.device is None or torch.device(self.device).type == "cpu"

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import time
-import uuid
 from pathlib import Path
 from typing import Any, Callable
 
@@ -133,7 +132,7 @@ def _frame(env, td, action) -> dict[str, Any]:
     terms = td.get("reward_terms")
     values = {}
     if action is not None:
-        _, _, raw = env.rewards.compute(state)
+        raw = env.last_reward_values
         values = {n: float(raw[n][0]) for n in names}
     return {
         "time": float(env.episode_time[0]),
@@ -148,18 +147,24 @@ def _frame(env, td, action) -> dict[str, Any]:
 
 
 def _record(env, frames, path: Path, summary: dict) -> None:
-    import rerun as rr
     import rerun.blueprint as rrb
 
-    model = env.sim.models[0]
-    rec = rr.RecordingStream("srbm_rollout", recording_id=str(uuid.uuid4()))
-    rec.save(str(path))
+    from srbm.viz.rerun_trajectory import write_recording
+
     blueprint = rrb.Blueprint(rrb.Horizontal(
         rrb.Spatial3DView(name="Cassie and reference", origin="/world"),
         rrb.Vertical(rrb.TimeSeriesView(name="reward terms", origin="/reward_terms"),
                      rrb.TimeSeriesView(name="reward", origin="/reward")),
         column_shares=[3, 2]))
-    rec.send_blueprint(blueprint)
+    write_recording(path, lambda rec: _log_rollout(rec, env.sim.models[0], frames, summary), blueprint,
+                    application_id="srbm_rollout")
+
+
+def _log_rollout(rec, model, frames, summary: dict) -> None:
+    import rerun as rr
+
+    from srbm.viz.rerun_trajectory import quaternion_xyzw
+
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     body_names = [model.body(b).name or f"body{b}" for b in range(model.nbody)]
     for b in range(1, model.nbody):
@@ -174,7 +179,7 @@ def _record(env, frames, path: Path, summary: dict) -> None:
             f"world/robot/bodies/{body_names[b]}",
             indexes=[rr.TimeColumn("time", duration=times)],
             columns=rr.Transform3D.columns(translation=xpos[:, b],
-                                           quaternion=xquat[:, b][:, [1, 2, 3, 0]]))
+                                           quaternion=quaternion_xyzw(xquat[:, b])))
     ref_trace = []
     for f in frames:
         rec.set_time("time", duration=f["time"])
@@ -192,4 +197,3 @@ def _record(env, frames, path: Path, summary: dict) -> None:
         rec.log("reward/total", rr.Scalars(f["reward"]))
     rec.log("summary", rr.TextDocument(json.dumps(summary, indent=2), media_type="text/markdown"),
             static=True)
-    rec.flush()

@@ -241,6 +241,8 @@ def _plot(path: Path, curves, means, result, episode_steps: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from srbm.viz.plots import save_figure
+
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 3.8), dpi=150)
     styles = {"reference": "-", "reference_free": "--"}
     for ax in axes:
@@ -266,7 +268,5 @@ def _plot(path: Path, curves, means, result, episode_steps: int) -> None:
     full.legend(loc="upper left", fontsize=8)
     zoom.set_title("the same, zoomed to the curves", fontsize=10)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp)
+    save_figure(fig, path, dpi=150)
     plt.close(fig)
-    os.replace(tmp, path)

@@ -180,7 +180,6 @@ class Trainer:
             self.obs_dim = int(probe.observation_spec["observation"].shape[-1])
             self.action_spec = probe.action_spec_unbatched
             self.term_names = list(probe.base_env.rewards.names)
-            self.episode_steps = int(probe.base_env.episode_steps)
         finally:
             probe.close()
 
@@ -188,7 +187,7 @@ class Trainer:
         self.loss = make_loss(self.tcfg.loss, self.models.actor, self.models.critic)
         self.optim = make_optimizer(self.models.actor, self.models.critic,
                                     **OmegaConf.to_container(self.tcfg.optim, resolve=True))
-        self.robots, self.steps_per_robot, self.frames_per_iteration = sizes(self.tcfg)
+        self.robots, _, self.frames_per_iteration = sizes(self.tcfg)
 
         self.iteration = 0
         self.env_steps = 0
