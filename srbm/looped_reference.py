@@ -184,6 +184,9 @@ class ReferenceBatch:
         self._sin = cat([r._sin for r in self.refs])
         self._cum = cat([r._cum_contact for r in self.refs])
         self._progress = cat([r._grid_progress for r in self.refs])
+        # the retargeted joint angles per knot (``qpos``), when every reference has them
+        self.has_qpos = all(r.traj.qpos is not None for r in self.refs)
+        self._qpos = cat([np.asarray(r.traj.qpos, float) for r in self.refs]) if self.has_qpos else None
 
     def at(self, times: np.ndarray, which: np.ndarray) -> dict[str, np.ndarray]:
         t = np.asarray(times, dtype=float)
@@ -244,6 +247,10 @@ class ReferenceBatch:
         out["contact_smooth"] = np.where(smooth[:, None], ramp, out["contact"].astype(float))
         cell = np.clip((tau / self._gdt[r]).astype(int), 0, self._gn[r] - 1)
         out["swing_progress"] = self._progress[self._pstart[r] + cell]
+        if self._qpos is not None:
+            # joint angles interpolated linearly between the knots (hinges exact; the root and any
+            # ball joint's quaternion only approximately: use ``LoopedReference.at`` for a state)
+            out["joint_qpos"] = (1 - s_) * self._qpos[i] + s_ * self._qpos[j]
         return out
 
     def _stance_time(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:

@@ -81,6 +81,9 @@ eval:
 compare:                        # task=compare: paper fig. 7
   rewards: [reference, reference_free]
   seeds: [0, 1, 2]
+  arm_overrides:                # what else an arm changes: the reference arm's actions are offsets
+    reference: [env.pd.centre=reference]      # from its reference's joint angles (apex's ref_pos +
+    reference_free: []                        # action); the baseline has no reference to offset from
   stable:                       # "stable gait": mean episode length >= fraction * 250 ...
     fraction: 0.98
     consecutive: 3              # ... for this many iterations in a row

@@ -3,8 +3,9 @@
 One instance simulates ``num_envs`` robots in one process (batch size ``[num_envs]``, one batched
 policy call per step); it also runs inside ``ParallelEnv`` workers and collectors.
 
-Control: 10 actions, clipped to [-1, 1] -> joint set-points ``q_nominal + action_scale * a``
-around the nominal standing pose, tracked by a joint PD servo at the simulation rate with the
+Control: 10 actions, clipped to [-1, 1] -> joint set-points ``centre + action_scale * a``
+around ``env.pd.centre`` (:mod:`srbm.env.actions`: the nominal standing pose, or the reference's
+retargeted joint angles at the end of the step), tracked by a joint PD servo at the simulation rate with the
 motor torque limits, for ``1 / (env.sim.timestep * policy_hz)`` substeps per policy step (50 at
 the paper's 0.5 ms, 25 at the fast 1 ms; ``env.sim`` also sets MuJoCo's solver and iterations).
 
@@ -57,6 +58,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from srbm import rotations as quat
+from srbm.env.actions import ACTION_CENTRES
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
 from srbm.env.rewards import RewardManager
@@ -140,6 +142,11 @@ class CassieEnv(EnvBase):
             foot_point=list(cfg.observation.foot_point),
             max_joint_velocity=float(simc.max_joint_velocity))
         self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale")
+        # a synthetic provider (a test double) has no full-body states: actions centre on standing
+        centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
+        self.action_centre_name = centre
+        self._action_centre = ACTION_CENTRES.get(centre)
+        self.policy_dt = 1.0 / float(cfg.rates.policy_hz)
         self.rewards = RewardManager(OmegaConf.to_container(self.reward_cfg, resolve=True))
         self.termination_cfg = default_config() if termination_cfg is None else termination_cfg
         self.terminations = TerminationManager(self.termination_cfg)
@@ -259,7 +266,10 @@ class CassieEnv(EnvBase):
         # a synthetic provider (a test double) has no full-body states: it can only start standing
         mode = "standing" if getattr(self.provider, "synthetic", False) else str(init.mode)
         qpos, qvel = START_STATES.get(mode)(self.sim, i, r0, init, rng, self._noisy_qpos)
-        self.sim.reset(i, qpos, qvel, self.sim.nominal_motor)
+        targets = self.sim.nominal_motor
+        if self.action_centre_name == "reference" and r0.get("qpos") is not None:
+            targets = np.asarray(r0["qpos"], float)[self.layout.motor_qpos]
+        self.sim.reset(i, qpos, qvel, targets)
 
         self._speed[i] = speed
         if self._refs[i] is not ref:
@@ -296,7 +306,7 @@ class CassieEnv(EnvBase):
     def _step(self, tensordict: TensorDict) -> TensorDict:
         action = tensordict.get("action").detach().to("cpu", torch.float64).numpy().reshape(self.num_envs, 10)
         action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
-        targets = self.sim.nominal_motor + self.action_scale * action
+        targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
         diverged = self.sim.step(targets)
         self._time += self.sim.substeps * self.dt_sim
         self._steps += 1

@@ -46,6 +46,7 @@ class PDConfig:
     kp: list[float] = MISSING
     kd: list[float] = MISSING
     action_scale: list[float] = MISSING
+    centre: str = "standing"     # what an action offsets: standing | reference (srbm.env.actions)
 
 
 @dataclass

@@ -4,7 +4,8 @@ steps, and the steps each needs to reach a stable gait.
 
 ``task=compare`` runs one training per (reward, seed) of ``train.compare`` as its own process
 (``python -m srbm task=train reward=R seed=S`` plus every override of this command, output in
-``<dir>/<R>_seed<S>/``), one after the other, then aggregates. Re-running with
+``<dir>/<R>_seed<S>/``; then ``train.compare.arm_overrides[R]``, what else that arm changes), one
+after the other, then aggregates. Re-running with
 ``train.resume=<dir>`` skips finished runs and resumes unfinished ones from their checkpoints,
 so a long experiment survives interruptions; the aggregation alone is
 :func:`aggregate` (also what a finished re-run does).
@@ -136,7 +137,8 @@ def compare(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
                 print(f"srbm: compare: {run_dir.name} is finished", file=sys.stderr)
                 continue
             cmd = [sys.executable, "-m", "srbm", *overrides, "task=train",
-                   f"{'+' if plus_reward else ''}reward={reward}", f"seed={int(seed)}", f"hydra.run.dir={run_dir}"]
+                   f"{'+' if plus_reward else ''}reward={reward}", f"seed={int(seed)}", f"hydra.run.dir={run_dir}",
+                   *[str(o) for o in (ccfg.get("arm_overrides") or {}).get(reward, [])]]
             if state == "partial":
                 cmd.append(f"train.resume={run_dir}")
             print(f"srbm: compare: {'resuming' if state == 'partial' else 'starting'} {run_dir.name}",

@@ -256,6 +256,16 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
 
 
 
+def policy_env_config(env_cfg, state: dict[str, Any]):
+    """``env_cfg`` with the policy's action interface (``env.pd``: gains, action scale and centre)
+    taken from its checkpoint: a policy's actions mean what they meant in training."""
+    saved = ((state.get("config") or {}).get("env") or {}).get("pd")
+    env = OmegaConf.create(OmegaConf.to_container(env_cfg, resolve=True))
+    if saved:
+        env.pd = OmegaConf.merge(env.pd, saved)
+    return env
+
+
 def evaluate_checkpoint(cfg, out_dir: Path, provider) -> dict[str, Any]:
     """``task=eval``: the checkpoint's policy at ``speed`` (else ``train.eval.speeds``); the
     networks and the reward come from the checkpoint, the environment from ``cfg.env``."""
@@ -278,15 +288,16 @@ def evaluate_checkpoint(cfg, out_dir: Path, provider) -> dict[str, Any]:
     reward_cfg = OmegaConf.create(state["reward"])
 
     termination_cfg = cfg.get("termination")
+    env_base = policy_env_config(cfg.env, state)
 
     def make_factory(speed: float):
-        env_cfg, rand_cfg = eval_env_configs(cfg.env, cfg.randomization, speed, bool(ecfg.randomize))
+        env_cfg, rand_cfg = eval_env_configs(env_base, cfg.randomization, speed, bool(ecfg.randomize))
         return env_factory(env_cfg, reward_cfg, rand_cfg, provider, mjcf, model_cfg, termination_cfg=termination_cfg)
 
     def make_episode_factory(speed: float):
         from srbm.rl.eval_episodes import episode_env_configs
 
-        return env_factory(episode_env_configs(cfg.env, speed), reward_cfg, cfg.randomization, provider, mjcf,
+        return env_factory(episode_env_configs(env_base, speed), reward_cfg, cfg.randomization, provider, mjcf,
                            model_cfg, termination_cfg=termination_cfg)
 
     probe = make_factory(speeds[0])(num_envs=1, seed=0, seed_torch=False)

@@ -109,6 +109,8 @@ class CompareConfig:
 
     rewards: list[str] = field(default_factory=lambda: ["reference", "reference_free"])
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
+    # overrides each arm adds to its training command, after the command's own (reward -> list)
+    arm_overrides: dict[str, list[str]] = field(default_factory=dict)
     stable: StableConfig = field(default_factory=StableConfig)
 
 
