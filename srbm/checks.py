@@ -211,6 +211,12 @@ def check_env(env: Mapping) -> None:
     mode = _get(env, "init.mode")
     if mode is not _ABSENT and mode not in ("reference", "standing", "mixture"):
         raise ConfigError(f"env.init.mode={mode!r} must be reference, standing or mixture")
+    centre = _get(env, "pd.centre")
+    if centre is not _ABSENT:
+        from srbm.env.actions import ACTION_CENTRES
+
+        if centre not in ACTION_CENTRES:
+            raise ConfigError(f"env.pd.centre={centre!r} must be one of {', '.join(sorted(ACTION_CENTRES))}")
 
 
 def check_randomization(randomization: Mapping | None) -> None:

@@ -125,6 +125,7 @@ class Config:
     policy: Optional[str] = None
     checkpoint: Optional[str] = None                     # task=eval: a run directory or checkpoint.pt
     resume: Optional[str] = None                         # task=train / compare: short for train.resume
+    out: Optional[str] = None                            # task=publish: the policy file to write
     objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)   # conf/objective/<term>
 
 

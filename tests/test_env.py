@@ -448,7 +448,8 @@ def test_sim_settings_set_solver_timestep_and_substeps(provider):
 
 
 # ---------------------------------------------------------------------- robustness
-def test_divergence_ends_the_episode_cleanly(cfg_ref, provider):
+def test_divergence_ends_the_episode_cleanly(cfg_ref, provider, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)      # MuJoCo writes its warning log (MUJOCO_LOG.TXT) to the cwd
     env = build(cfg_ref, provider, num_envs=3)
     td = env.reset()
     env.sim.datas[1].qvel[:] = np.nan
@@ -469,6 +470,7 @@ def test_divergence_ends_the_episode_cleanly(cfg_ref, provider):
     assert not nxt["diverged"].any()
     rollout = env.rollout(5, break_when_any_done=False)
     assert torch.isfinite(rollout["next", "observation"]).all()
+    assert (tmp_path / "MUJOCO_LOG.TXT").is_file()      # the warning went here, not to the repository
 
 
 def test_exception_in_physics_is_a_divergence(cfg_ref, provider, monkeypatch):
@@ -516,12 +518,14 @@ def test_episode_is_truncated_after_250_steps(provider):
 
 
 def test_run_rollout_writes_summary_and_recording(tmp_path, provider):
-    from srbm.env.rollout import run_rollout
+    from srbm.rl.inputs import RLRun
+    from srbm.tasks.rollout import record_rollout
 
     base = compose("reference", "none")
-    cfg = OmegaConf.create({"env": base.env, "reward": base.reward, "randomization": base.randomization,
-                            "robot": {"mjcf": str(MJCF)}, "speed": 2.0, "policy": "random", "seed": 1})
-    summary = run_rollout(cfg, provider, tmp_path)
+    run = RLRun.from_plain(OmegaConf.to_container(OmegaConf.create(
+        {"env": base.env, "reward": base.reward, "randomization": base.randomization,
+         "robot": {"mjcf": str(MJCF)}, "seed": 1}), resolve=True))
+    summary = record_rollout(run, provider, tmp_path, policy="random", speed=2.0)
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk == json.loads(json.dumps(summary))
     assert 1 <= on_disk["steps"] <= 250 and on_disk["speed"] == 2.0

@@ -35,7 +35,7 @@ def setup(compose):
     from srbm.rl.collector import env_factory
     from srbm.rl.loss import make_loss
     from srbm.rl.models import make_models
-    from srbm.rl.trainer import recurrent
+    from srbm.rl.ppo_update import recurrent
 
     torch.manual_seed(0)
     cfg = compose("task=train", "train.collector.kind=single")
@@ -83,7 +83,7 @@ def test_recurrent_recompute_from_each_trajectorys_first_hidden_state(setup):
     """The first step of every padded sequence carries the hidden state stored at the
     trajectory's start, and log-probs / values recomputed under recurrent mode equal the
     collected ones on every real step (trajectories that begin mid-episode included)."""
-    from srbm.rl.trainer import recurrent
+    from srbm.rl.ppo_update import recurrent
 
     _, models, _, full, full_value, _ = setup
     data, collected_value = full[:, 20:].clone(), full_value[:, 20:]    # rows that begin mid-episode
@@ -116,7 +116,7 @@ def test_recurrent_recompute_from_each_trajectorys_first_hidden_state(setup):
 
 
 def test_a_padded_step_contributes_nothing_to_the_loss(setup):
-    from srbm.rl.trainer import recurrent
+    from srbm.rl.ppo_update import recurrent
 
     _, models, loss, data, _, _ = setup
     mb = make_minibatches("trajectories", data, batch_size=64, seq_len=64)
@@ -161,13 +161,14 @@ def test_update_counts_adam_steps_and_stops_on_kl(setup, tmp_path):
     """trainer.update: one Adam step per minibatch and epoch; target_kl stops after the first
     epoch whose mean approximate KL is above it; KL, clip fraction, explained variance logged."""
     from srbm.rl.trainer import Trainer
+    from srbm.tasks.rl_config import rl_run
 
     cfg, _, _, data, _, raw = setup
     for target, epochs in ((None, 3), (1e-12, 1)):
         c = OmegaConf.merge(cfg, {"robot": {"mjcf": str(cassie_xml())},
                                   "train": {"sgd": {"epochs": 3, "batch_size": 4, "target_kl": target},
                                             "collector": {"workers": 1, "envs_per_worker": 3}}})
-        trainer = Trainer(c, tmp_path / str(target), SyntheticProvider())
+        trainer = Trainer(rl_run(c), tmp_path / str(target), SyntheticProvider())
         row = trainer.update(raw.clone())
         units = len(trajectory_spans(data["is_init"])[0])
         per_epoch = -(-units // 4)

@@ -340,7 +340,8 @@ def fuzz_fields() -> list[tuple[str, list[str]]]:
 FUZZ_VALUES = ["0", "-1", "nan", "inf", "-inf", "1e9", "1e-9", "0.5", "3", "[nan,1.0]", "[1.0,0.5]", "abc"]
 
 
-def test_fuzz_random_overrides_give_success_or_one_line(tmp_path, compose, capsys, tiny_library):
+def test_fuzz_random_overrides_give_success_or_one_line(tmp_path, compose, capsys, tiny_library, monkeypatch):
+    monkeypatch.chdir(tmp_path)      # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     rng = np.random.default_rng(11)
     fields = fuzz_fields()
     assert len(fields) > 40

@@ -96,15 +96,18 @@ def test_default_config_is_the_papers(compose):
 
 
 def test_ablate_zeroes_weights_and_rejects_unknown_terms(compose):
-    from srbm.rl.trainer import ablate
-    from srbm.tasks import ConfigError
+    from srbm.errors import ConfigError
+    from srbm.rl.ablation import ablate
 
-    reward = compose("task=train", _group("train", "ppo")).reward
+    reward = OmegaConf.to_container(compose("task=train", _group("train", "ppo")).reward, resolve=True)
     out = ablate(reward, ["clock", "foot_x"])
-    assert out.terms.clock.weight == 0.0 and out.terms.foot_x.weight == 0.0
-    assert out.terms.velocity_x.weight == reward.terms.velocity_x.weight
+    assert out["terms"]["clock"]["weight"] == 0.0 and out["terms"]["foot_x"]["weight"] == 0.0
+    assert out["terms"]["velocity_x"]["weight"] == reward["terms"]["velocity_x"]["weight"] != 0.0
+    assert reward["terms"]["clock"]["weight"] != 0.0                  # the input is left alone
     with pytest.raises(ConfigError, match="no term 'clok'"):
         ablate(reward, ["clok"])
+    with pytest.raises(ConfigError, match="removes every reward term"):
+        ablate(reward, list(reward["terms"]))
 
 
 def test_exploration_std_fixed_or_learned(compose):
@@ -164,7 +167,7 @@ def test_recurrent_log_probs_and_gae_values_match_the_collected_steps(compose):
     from srbm.rl.collector import env_factory
     from srbm.rl.loss import make_loss
     from srbm.rl.models import make_models
-    from srbm.rl.trainer import recurrent
+    from srbm.rl.ppo_update import recurrent
 
     torch.manual_seed(0)
     cfg = compose("task=train", _group("train", "ppo"))
@@ -412,8 +415,9 @@ def test_compare_stops_on_a_signal_to_its_own_pid(tmp_path):
 # ---------------------------------------------------------------------- fig. 7 and sweeps
 @pytest.mark.training
 def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
-    from srbm.rl.compare import aggregate, forwarded_overrides, steps_to_stable
+    from srbm.rl.compare import aggregate, steps_to_stable
     from srbm.rl.metrics import write_csv
+    from srbm.tasks.compare import forwarded_overrides
 
     assert steps_to_stable([1, 2, 3, 4, 5], [100, 246, 250, 249, 250], 245, 3) == 2
     assert steps_to_stable([1, 2, 3, 4], [246, 250, 100, 250], 245, 3) is None
@@ -463,7 +467,7 @@ def test_sweep_configs_compose(sweep, jobs, monkeypatch):
                 c = compose(config_name=sweep, overrides=[*extra, *job])
                 assert c.task == "train" and c.train.total_frames > 0
                 if c.train.ablate_terms:
-                    from srbm.rl.trainer import ablate
-                    ablate(c.reward, c.train.ablate_terms)     # every ablated name is a real term
+                    from srbm.rl.ablation import ablate
+                    ablate(OmegaConf.to_container(c.reward, resolve=True), c.train.ablate_terms)   # real terms
     finally:
         GlobalHydra.instance().clear()

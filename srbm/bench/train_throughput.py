@@ -51,11 +51,11 @@ def main(argv=None) -> dict:
     cfg = compose(overrides)
     from srbm.rl.trainer import Trainer
     from srbm.tasks.reference import load_provider
+    from srbm.tasks.rl_config import rl_run
 
     provider = load_provider(cfg)
     with tempfile.TemporaryDirectory(prefix="srbm-bench-train-") as tmp:
-        trainer = Trainer(cfg, Path(tmp), provider)
-        cfg.train.total_frames = args.iterations * trainer.frames_per_iteration
+        trainer = Trainer(rl_run(cfg), Path(tmp), provider)
         trainer.iterations = args.iterations
         start = time.perf_counter()
         trainer.run()

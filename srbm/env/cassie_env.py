@@ -63,7 +63,7 @@ from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import CassieLayout, build_model
-from srbm.env.schema import EnvConfig, RandomizationConfig, RewardConfig
+from srbm.env.schema import EnvConfig
 from srbm.env.sim import BatchedCassie, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
@@ -119,8 +119,6 @@ class CassieEnv(EnvBase):
                  model=None, num_envs: int = 1, seed: int = 0, device="cpu") -> None:
         super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
         self.cfg = as_config(EnvConfig, env_cfg)
-        self.reward_cfg = as_config(RewardConfig, reward_cfg)
-        self.randomization_cfg = as_config(RandomizationConfig, randomization_cfg)
         self.provider = provider
         self.num_envs = int(num_envs)
         cfg = self.cfg
@@ -147,10 +145,12 @@ class CassieEnv(EnvBase):
         self.action_centre_name = centre
         self._action_centre = ACTION_CENTRES.get(centre)
         self.policy_dt = 1.0 / float(cfg.rates.policy_hz)
-        self.rewards = RewardManager(OmegaConf.to_container(self.reward_cfg, resolve=True))
+        # reward, termination and randomization configs: plain declared terms, built (and their
+        # params checked against their functions) by the term managers
+        self.rewards = RewardManager(reward_cfg)
         self.termination_cfg = default_config() if termination_cfg is None else termination_cfg
         self.terminations = TerminationManager(self.termination_cfg)
-        self.randomization = RandomizationManager(OmegaConf.to_container(self.randomization_cfg, resolve=True))
+        self.randomization = RandomizationManager(randomization_cfg)
         self.episode_steps = int(cfg.episode_steps)
         self.clock_smoothing = float(cfg.clock_smoothing)
         # plain copies of the settings read every step / reset (DictConfig access is slow)

@@ -1,15 +1,16 @@
-"""Declared terms and the manager base shared by rewards and terminations (after mjlab's
-``ManagerTermBaseCfg``).
+"""Declared terms and the manager base shared by rewards, terminations and randomization
+events (after mjlab's ``ManagerTermBaseCfg``).
 
-A term is declared in a config as ``{func, weight?, params}``: ``func`` names a function in the
-manager's registry, ``params`` are its keyword arguments (checked against the function's
-signature when the manager is built, so a typo fails then, not mid-training) and ``weight`` is
-the term's coefficient where the manager uses one. A manager built with ``skip_zero_weight``
-keeps a zero-weight term in its declaration but never computes it (a reward term switched off
-by an ablation costs nothing).
+A term is declared in a config as ``{func, weight?, mode?, params}``: ``func`` names a function
+in the manager's registry, ``params`` are its keyword arguments (checked against the function's
+signature when the manager is built, so a typo fails then, not mid-training), ``weight`` is the
+term's coefficient where the manager uses one and ``mode`` says when an event term applies
+(managers with ``modes``). A manager built with ``skip_zero_weight`` keeps a zero-weight term in
+its declaration but never computes it (a reward term switched off by an ablation costs nothing).
 
-Every term function takes the batched :class:`~srbm.env.sim.StepState` first and returns one
-value per robot (N,).
+A manager's ``leading`` names the positional arguments its functions take before ``params``:
+``("state",)`` for rewards and terminations (the batched :class:`~srbm.env.sim.StepState`; one
+value per robot back), ``("sim", "i", "rng")`` for events.
 """
 
 from __future__ import annotations
@@ -17,8 +18,6 @@ from __future__ import annotations
 import inspect
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
-
-import numpy as np
 
 from srbm.registry import Registry
 
@@ -28,12 +27,13 @@ class Term:
     """One built term: its name in the config, the function, its weight and its params."""
 
     name: str
-    func: Callable[..., np.ndarray]
+    func: Callable[..., Any]
     weight: float = 1.0
     params: dict[str, Any] = field(default_factory=dict)
+    mode: str | None = None
 
-    def __call__(self, state) -> np.ndarray:
-        return np.asarray(self.func(state, **self.params))
+    def __call__(self, *args) -> Any:
+        return self.func(*args, **self.params)
 
 
 class TermManager:
@@ -41,11 +41,15 @@ class TermManager:
 
     ``kind`` names the terms in error messages ("reward term", "termination term");
     ``skip_zero_weight`` drops terms of weight 0 from :attr:`terms` (they stay in
-    :attr:`declared`); ``default_weight`` applies where a term has no ``weight``.
+    :attr:`declared`); ``default_weight`` applies where a term has no ``weight``; ``leading``
+    are the positional arguments before ``params``; with ``modes``, each term has a ``mode``
+    among them (``default_mode`` where it has none).
     """
 
     def __init__(self, cfg: Mapping[str, Any] | None, registry: Registry, *, kind: str,
-                 skip_zero_weight: bool = False, default_weight: float = 1.0) -> None:
+                 skip_zero_weight: bool = False, default_weight: float = 1.0,
+                 leading: tuple[str, ...] = ("state",), modes: tuple[str, ...] | None = None,
+                 default_mode: str | None = None) -> None:
         cfg = plain(cfg or {})
         self.kind = kind
         self.declared: list[str] = []
@@ -58,13 +62,18 @@ class TermManager:
                            else default_weight)
             if skip_zero_weight and weight == 0.0:
                 continue
+            mode = None
+            if modes is not None:
+                mode = str(spec.get("mode") or default_mode)
+                if mode not in modes:
+                    raise ValueError(f"{kind} {name!r}: mode must be one of {modes}, not {mode!r}")
             func = registry.get(str(spec["func"]))
             params = plain(spec.get("params", {}) or {})
             try:
-                inspect.signature(func).bind(None, **params)
+                inspect.signature(func).bind(*([None] * len(leading)), **params)
             except TypeError as exc:
                 raise TypeError(f"{kind} {name!r} ({spec['func']}): {exc}") from None
-            self.terms.append(Term(str(name), func, weight, params))
+            self.terms.append(Term(str(name), func, weight, params, mode))
 
     @property
     def names(self) -> list[str]:

@@ -1,7 +1,9 @@
-"""Dynamics randomization as declared event terms (``conf/randomization/*.yaml``).
+"""Dynamics randomization as declared event terms (``conf/randomization/*.yaml``), on the term
+manager base of :mod:`srbm.env.manager` like rewards and terminations.
 
 An event term is ``{func, mode, params}``; ``mode`` is ``startup`` (applied once per robot when
-the environment is built) or ``reset`` (at every episode start). Each function draws from the
+the environment is built) or ``reset`` (at every episode start, the default); ``params`` are
+checked against the function's signature (after ``sim, i, rng``) when the manager is built. Each function draws from the
 robot's own generator (seeded from the environment's seed, so a seed reproduces every draw) and
 sets a model quantity from its *default* (the value in :attr:`BatchedCassie.base`), never from
 the previous draw. What each term changes, exactly:
@@ -21,13 +23,12 @@ the previous draw. What each term changes, exactly:
 
 from __future__ import annotations
 
-import inspect
 from typing import Any, Callable, Mapping
 
 import mujoco
 import numpy as np
 
-from srbm.env.rewards import _plain
+from srbm.env.manager import TermManager
 from srbm.registry import Registry
 
 EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
@@ -87,25 +88,15 @@ def friction_geoms(model, floor: int) -> np.ndarray:
     return np.flatnonzero(touches)
 
 
-class RandomizationManager:
+class RandomizationManager(TermManager):
     """Applies the declared event terms of a randomization config, in their declared order."""
 
     def __init__(self, cfg: Mapping[str, Any] | None) -> None:
-        self.terms: list[tuple[str, str, Callable[..., None], dict[str, Any]]] = []
-        for name, term in dict((cfg or {}).get("terms", {}) or {}).items():
-            mode = str(term.get("mode", "reset"))
-            if mode not in MODES:
-                raise ValueError(f"randomization term {name!r}: mode must be one of {MODES}, not {mode!r}")
-            func = EVENT_TERMS.get(str(term["func"]))
-            params = _plain(term.get("params", {}) or {})
-            try:
-                inspect.signature(func).bind(None, 0, None, **params)
-            except TypeError as exc:
-                raise TypeError(f"randomization term {name!r} ({term['func']}): {exc}") from None
-            self.terms.append((str(name), mode, func, params))
-        self.names = [name for name, *_ in self.terms]
+        super().__init__(cfg, EVENT_TERMS, kind="randomization term", leading=("sim", "i", "rng"),
+                         modes=MODES, default_mode="reset")
 
     def apply(self, mode: str, sim, i: int, rng: np.random.Generator) -> None:
-        for _, term_mode, func, params in self.terms:
-            if term_mode == mode:
-                func(sim, i, rng, **params)
+        """Every term of ``mode`` on robot ``i`` of ``sim``, drawing from ``rng``."""
+        for term in self.terms:
+            if term.mode == mode:
+                term(sim, i, rng)

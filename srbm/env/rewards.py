@@ -224,7 +224,7 @@ class RewardManager(TermManager):
     :attr:`declared` and skipped)."""
 
     def __init__(self, cfg: Mapping[str, Any]) -> None:
-        cfg = _plain(cfg or {})
+        cfg = plain(cfg or {})
         super().__init__(cfg, REWARD_TERMS, kind="reward term", skip_zero_weight=True, default_weight=0.0)
         self.normalize = bool(cfg.get("normalize", True))
         total = sum(abs(t.weight) for t in self.terms)
@@ -242,6 +242,3 @@ class RewardManager(TermManager):
             contributions[term.name] = term.weight * self.scale * value
             reward += contributions[term.name]
         return reward, contributions, values
-
-
-_plain = plain   # kept for the modules that import it from here

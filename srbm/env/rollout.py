@@ -1,40 +1,37 @@
-"""One recorded episode: ``python -m srbm task=rollout policy=zero speed=2.0``.
+"""The one episode loop, and the policies of ``task=rollout``.
 
-:func:`run_rollout` builds a one-robot environment from ``cfg.env``, ``cfg.reward`` and
-``cfg.randomization`` (model from ``cfg.robot.mjcf``), fixes the commanded speed to ``cfg.speed``
-(drawn from the provider's range when null), runs one episode with the policy named by
-``cfg.policy`` (a :data:`POLICIES` entry: ``zero``, ``random``; more, e.g. ``checkpoint``, register
-themselves) and writes to ``output_dir``
+:func:`run_episode` steps an environment (a :class:`~srbm.env.cassie_env.CassieEnv`, bare or
+wrapped in TorchRL transforms) from a reset until its episode ends or ``max_steps`` steps, with
+``policy`` choosing the actions, and keeps what ``observe(td, action)`` takes of the state after
+the reset (``action`` None) and after every step. It serves ``task=rollout``
+(:func:`rollout_episode`) and the evaluation rollouts of :mod:`srbm.rl.evaluate`.
 
-* ``recording.rrd``: a Rerun recording (:mod:`srbm.viz.rerun_rollout`): the simulated Cassie's
-  meshes posed by its qpos, its CoM and feet, the SRBM reference beside it, and each reward
-  term's contribution per step as a time series;
-* ``summary.json`` (written atomically): steps taken, termination reason, return, each reward
-  term's sum (contributions add up to the return) and mean raw value, policy steps per second
-  (environment stepping and policy only, recording excluded), speed, seed.
+:func:`rollout_episode` runs one episode with a :data:`POLICIES` entry (``zero``, ``random``;
+more register themselves) and returns its summary (steps taken, termination reason, return, each
+reward term's sum (contributions add up to the return) and mean raw value, policy steps per
+second (environment stepping and policy only), speed, seed) with the per-step frames that
+:mod:`srbm.viz.rollout_recordings` draws. Writing them is ``srbm.tasks.rollout``'s job.
 """
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from torchrl.envs.utils import step_mdp
 
-from srbm.io import atomic_write_json as write_json_atomic
 from srbm.registry import Registry
 
 Policy = Callable[[Any], Any]
-POLICIES: Registry[Callable[[Any, DictConfig], Policy]] = Registry("rollout policy")
+POLICIES: Registry[Callable[..., Policy]] = Registry("rollout policy")
 
 
 @POLICIES.register("zero")
-def zero_policy(env, cfg) -> Policy:
-    """Hold the nominal standing set-points."""
+def zero_policy(env, seed: int = 0) -> Policy:
+    """Hold the action centre (:mod:`srbm.env.actions`)."""
     def policy(td):
         td.set("action", torch.zeros(env.action_spec.shape, device=env.device))
         return td
@@ -42,9 +39,9 @@ def zero_policy(env, cfg) -> Policy:
 
 
 @POLICIES.register("random")
-def random_policy(env, cfg) -> Policy:
-    """Uniform actions in [-1, 1], seeded from ``cfg.seed``."""
-    gen = torch.Generator().manual_seed(int(cfg.get("seed", 0) or 0))
+def random_policy(env, seed: int = 0) -> Policy:
+    """Uniform actions in [-1, 1], seeded from ``seed``."""
+    gen = torch.Generator().manual_seed(int(seed or 0))
 
     def policy(td):
         action = torch.rand(env.action_spec.shape, generator=gen) * 2 - 1
@@ -53,80 +50,40 @@ def random_policy(env, cfg) -> Policy:
     return policy
 
 
-def _get(cfg, dotted: str, default=None):
-    value = OmegaConf.select(cfg, dotted, default=default) if isinstance(cfg, DictConfig) else None
-    return default if value is None else value
+@dataclass
+class Episode:
+    """What :func:`run_episode` kept: a frame after the reset and one per step."""
+
+    frames: list[Any]
+    steps: int              # steps taken
+    reason: int             # the last step's termination_reason code (0: none, i.e. not terminated)
+    terminated: bool
+    stepping_s: float       # time in the policy and env.step (not in observe)
 
 
-def run_rollout(cfg: DictConfig, provider, output_dir: Path) -> dict:
-    """Run and record one episode (see the module docstring); returns the summary."""
-    from srbm.env import make_env
-
-    if not isinstance(cfg, DictConfig):
-        cfg = OmegaConf.create(cfg)
-    output_dir = Path(output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
-    seed = int(_get(cfg, "seed", 0))
-    speed = _get(cfg, "speed", None)
-    env_cfg = OmegaConf.merge(cfg.env, {"command": {"speed": None if speed is None else float(speed)}})
-    if speed is None:
-        lo, hi = provider.speed_range
-        rng = np.random.default_rng(seed)
-        env_cfg.command.speed = float(rng.uniform(lo, hi))
-    env = make_env(env_cfg, cfg.reward, _get(cfg, "randomization", None), provider,
-                   mjcf=_get(cfg, "robot.mjcf", None), num_envs=1, seed=seed,
-                   termination_cfg=_get(cfg, "termination", None))
-    policy_name = str(_get(cfg, "policy", "zero"))
-    policy = POLICIES.get(policy_name)(env, cfg)
-
-    frames: list[dict[str, np.ndarray]] = []
+def run_episode(env, policy: Policy, max_steps: int, observe: Callable[[Any, Any], Any]) -> Episode:
+    """One episode of robot 0 (see the module docstring)."""
     td = env.reset()
-    frames.append(_frame(env, td, None))
-    stepping = 0.0
-    steps, ret = 0, 0.0
-    reason = "time_limit"
-    for _ in range(env.episode_steps):
+    frames = [observe(td, None)]
+    steps, reason, terminated, stepping = 0, 0, False, 0.0
+    for _ in range(int(max_steps)):
         start = time.perf_counter()
-        td = policy(td)
-        td = env.step(td)
+        td = env.step(policy(td))
         stepping += time.perf_counter() - start
         nxt = td.get("next")
         steps += 1
-        ret += float(nxt.get("reward").item())
-        frames.append(_frame(env, nxt, td.get("action")))
-        if bool(nxt.get("done").item()):
-            if bool(nxt.get("terminated").item()):
-                reason = env.termination_reasons[int(nxt.get("termination_reason").item())]
+        frames.append(observe(nxt, td.get("action")))
+        if bool(nxt.get("done").reshape(-1)[0]):
+            reason = int(nxt.get("termination_reason").reshape(-1)[0])
+            terminated = bool(nxt.get("terminated").reshape(-1)[0])
             break
-        td = nxt
-    names = list(env.rewards.names)
-    contributions = {n: float(sum(f["terms"][n] for f in frames[1:])) for n in names}
-    values = {n: float(np.mean([f["values"][n] for f in frames[1:]])) if steps else 0.0 for n in names}
-    summary = {
-        "steps": steps,
-        "termination_reason": reason,
-        "diverged": reason == "diverged",
-        "return": ret,
-        "reward_terms": contributions,
-        "reward_term_means": values,
-        "policy_steps_per_second": steps / stepping if stepping > 0 else 0.0,
-        "speed": float(env.commanded_speed[0]),
-        "policy": policy_name,
-        "seed": seed,
-        "reference_period": float(env.references()[0].period),
-        "episode_time": float(frames[-1]["time"]),
-    }
-    _record(env, frames, output_dir / "recording.rrd", summary)
-    summary["recording"] = "recording.rrd"
-    write_json_atomic(output_dir / "summary.json", summary)
-    env.close()
-    return summary
+        td = step_mdp(td)
+    return Episode(frames=frames, steps=steps, reason=reason, terminated=terminated, stepping_s=stepping)
 
 
 def _frame(env, td, action) -> dict[str, Any]:
     """What the recording shows of robot 0 after a reset or a step."""
-    sim = env.sim
-    data = sim.datas[0]
+    data = env.sim.datas[0]
     state = env.last_state
     names = env.rewards.names
     terms = td.get("reward_terms")
@@ -147,23 +104,26 @@ def _frame(env, td, action) -> dict[str, Any]:
     }
 
 
-def _record(env, frames, path: Path, summary: dict) -> None:
-    from srbm.viz.rerun_rollout import record_rollout
-
-    record_rollout(path, env.sim.models[0], _as_robot_rollout(env, frames, summary), entity="rollout",
-                   plot_titles={"reward_terms": "reward terms", "reward": "reward"},
-                   application_id="srbm_rollout")
-
-
-def _as_robot_rollout(env, frames, summary: dict):
-    """The episode as :class:`srbm.viz.rerun_rollout.RobotRollout` (drawn by srbm.viz)."""
-    from srbm.viz.rerun_rollout import RobotRollout, reference_over, series_over
-
-    stack = lambda key: np.stack([f[key] for f in frames])  # noqa: E731
-    return RobotRollout(
-        t=np.array([f["time"] for f in frames]), qpos=stack("qpos"), com=stack("com"),
-        foot_pos=stack("foot_pos"), foot_force=stack("foot_force"),
-        reference=reference_over(env.references()[0], frames[-1]["time"]),
-        series={"reward_terms": series_over(list(env.rewards.names), [f["terms"] for f in frames]),
-                "reward": {"total": np.array([f["reward"] for f in frames])}},
-        summary=json.dumps(summary, indent=2))
+def rollout_episode(env, policy_name: str = "zero", seed: int = 0) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """One episode of the one-robot ``env`` under the policy ``policy_name``: ``(summary, frames)``."""
+    policy = POLICIES.get(str(policy_name))(env, seed=int(seed))
+    episode = run_episode(env, policy, env.episode_steps, lambda td, action: _frame(env, td, action))
+    frames, steps = episode.frames, episode.steps
+    reason = env.termination_reasons[episode.reason] if episode.terminated else "time_limit"
+    names = list(env.rewards.names)
+    summary = {
+        "steps": steps,
+        "termination_reason": reason,
+        "diverged": reason == "diverged",
+        "return": float(sum(f["reward"] for f in frames[1:])),
+        "reward_terms": {n: float(sum(f["terms"][n] for f in frames[1:])) for n in names},
+        "reward_term_means": {n: float(np.mean([f["values"][n] for f in frames[1:]])) if steps else 0.0
+                              for n in names},
+        "policy_steps_per_second": steps / episode.stepping_s if episode.stepping_s > 0 else 0.0,
+        "speed": float(env.commanded_speed[0]),
+        "policy": str(policy_name),
+        "seed": int(seed),
+        "reference_period": float(env.references()[0].period),
+        "episode_time": float(frames[-1]["time"]),
+    }
+    return summary, frames

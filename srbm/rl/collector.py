@@ -12,9 +12,14 @@ frames_per_batch, seed)`` and the fields of :class:`srbm.rl.schema.CollectorConf
 * ``multi_sync``: TorchRL ``MultiSyncCollector`` over ``workers`` processes, each stepping
   ``envs_per_worker`` robots with one batched policy call per step (TorchRL's per-call overhead
   is about a MuJoCo policy step, so robots are batched rather than given a process each).
-  Workers ignore SIGINT (Ctrl-C is the trainer's to handle) and run one torch thread.
+  Workers ignore SIGINT (Ctrl-C is the trainer's to handle) and run one torch thread. New
+  weights reach the workers through a ``WeightSyncScheme`` (TorchRL 0.14's replacement of the
+  deprecated weight updaters): ``SharedMemWeightSyncScheme``, the policy's parameters and
+  buffers (the observation normaliser's statistics too) in shared memory.
 * ``single``: TorchRL ``Collector`` in this process, ``workers * envs_per_worker`` robots in one
-  env (tests, debugging).
+  env (tests, debugging); it steps the trainer's own policy, so there is nothing to send.
+
+:func:`sync_weights` is what the trainer calls after each update, whichever the kind.
 
 Either way a batch is a tensordict of shape ``[robots, T]`` (time last), ``robots = workers *
 envs_per_worker``.
@@ -22,6 +27,7 @@ envs_per_worker``.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import signal
 from typing import Any, Callable
@@ -72,9 +78,12 @@ def multi_sync(env_factory: Callable[..., Any], policy, frames_per_batch: int, s
 
     workers = int(workers)
     kwargs = [{"num_envs": int(envs_per_worker), "seed": worker_seed(seed, w)} for w in range(workers)]
+    from torchrl.weight_update import SharedMemWeightSyncScheme
+
     return MultiSyncCollector(
         [env_factory] * workers, policy, frames_per_batch=int(frames_per_batch), total_frames=-1,
-        create_env_kwargs=kwargs, init_fn=_worker_init, num_threads=1, cat_results="stack")
+        create_env_kwargs=kwargs, init_fn=_worker_init, num_threads=1, cat_results="stack",
+        weight_sync_schemes={"policy": SharedMemWeightSyncScheme()})
 
 
 @COLLECTORS.register("single")
@@ -88,23 +97,29 @@ def single(env_factory: Callable[..., Any], policy, frames_per_batch: int, seed:
 
 
 def make_collector(collector_cfg, env_factory, policy, frames_per_batch: int, seed: int):
-    from srbm.rl.models import _plain
-
-    cfg = _plain(collector_cfg)
+    """The collector of ``collector_cfg`` (a :class:`~srbm.rl.schema.CollectorConfig` or a mapping
+    of its fields)."""
+    cfg = dataclasses.asdict(collector_cfg) if dataclasses.is_dataclass(collector_cfg) else dict(collector_cfg)
     kwargs = {k: v for k, v in cfg.items() if k != "kind"}
     return COLLECTORS.get(str(cfg["kind"]))(env_factory, policy, frames_per_batch, seed, **kwargs)
 
 
+def sync_weights(collector, policy) -> None:
+    """Send ``policy``'s current parameters and buffers to the collector's copies of it (through
+    its weight-sync scheme; a ``single`` collector copies them into its own)."""
+    from tensordict import TensorDict
+
+    collector.update_policy_weights_(TensorDict.from_module(policy))
+
+
 def env_factory(env_cfg, reward_cfg, randomization_cfg, provider, mjcf, model_cfg,
                 termination_cfg=None) -> Callable[..., Any]:
-    """A picklable ``(num_envs=, seed=) -> env`` over plain-container configs (``termination_cfg``
+    """A picklable ``(num_envs=, seed=) -> env`` over the (plain) configs (``termination_cfg``
     None: the default terminations)."""
-    from srbm.rl.models import _plain
-
-    return functools.partial(make_train_env, _plain(env_cfg), _plain(reward_cfg), _plain(randomization_cfg),
-                             provider, None if mjcf is None else str(mjcf), _plain(model_cfg),
-                             termination_cfg=None if termination_cfg is None else _plain(termination_cfg))
+    return functools.partial(make_train_env, env_cfg, reward_cfg, randomization_cfg, provider,
+                             None if mjcf is None else str(mjcf), model_cfg, termination_cfg=termination_cfg)
 
 
 def robots(collector_cfg) -> int:
-    return int(collector_cfg["workers"]) * int(collector_cfg["envs_per_worker"])
+    """Robots of a collector config: ``workers * envs_per_worker``."""
+    return int(collector_cfg.workers) * int(collector_cfg.envs_per_worker)

@@ -17,12 +17,12 @@ Per speed it gives
 
 from __future__ import annotations
 
+import copy
 from collections import Counter
 from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
 from torchrl.envs import ExplorationType, set_exploration_type
 from torchrl.envs.utils import step_mdp
 
@@ -31,10 +31,10 @@ from srbm import rotations as quat
 ERROR_KEYS = ("vx_error", "orientation_error_deg", "foot_x_error", "foot_y_error")
 
 
-def episode_env_configs(env_cfg, speed: float):
-    """A copy of the env config with the commanded speed fixed (all else as in training)."""
-    env = OmegaConf.create(OmegaConf.to_container(env_cfg, resolve=True))
-    env.command.speed = float(speed)
+def episode_env_configs(env_cfg, speed: float) -> dict[str, Any]:
+    """A copy of the (plain) env config with the commanded speed fixed (all else as in training)."""
+    env = copy.deepcopy(dict(env_cfg))
+    env["command"] = dict(env.get("command") or {}, speed=float(speed))
     return env
 
 

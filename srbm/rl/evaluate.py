@@ -3,7 +3,8 @@ reference, and a Rerun recording with the robot and its reference side by side.
 
 :func:`rollout` runs one robot (``num_envs=1``) with the commanded speed fixed, the reference
 starting at phase 0 (so that reference time = episode time), the policy's deterministic action
-(the Gaussian's mean) and, unless ``randomize``, no dynamics randomization. It returns per
+(the Gaussian's mean) and, unless ``randomize``, no dynamics randomization, through the one
+episode loop (:func:`srbm.env.rollout.run_episode`, also ``task=rollout``'s). It returns per
 step the quantities the reward compares (:class:`~srbm.env.sim.StepState` and the reference at
 the same time) plus the robot's body positions for drawing.
 
@@ -13,7 +14,8 @@ Tracking errors (:func:`tracking_errors`, means over the steps survived): CoM ve
 the CoM ``|.|`` in x and y (m), CoM height (m); plus the final lateral drift ``|y|``, the steps
 survived and why the episode ended.
 
-Recording layout (:func:`record_rollout`, drawn by :mod:`srbm.viz.rerun_rollout`)::
+Recording layout (:func:`srbm.viz.rollout_recordings.record_eval_rollout`, drawn by
+:mod:`srbm.viz.rerun_rollout`)::
 
     eval/robot/world/...      the robot: Cassie's meshes posed by its qpos, feet (coloured
                               while loaded), CoM trace
@@ -26,31 +28,32 @@ Recording layout (:func:`record_rollout`, drawn by :mod:`srbm.viz.rerun_rollout`
 
 from __future__ import annotations
 
-import uuid
+import copy
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
 from torchrl.envs import ExplorationType, set_exploration_type
-from torchrl.envs.utils import step_mdp
 
 from srbm import rotations as quat
+from srbm.env.rollout import run_episode
 from srbm.rl.models import Models
 
 LEG_CHAIN = ("hip-pitch", "knee", "shin", "tarsus", "foot")
-ROBOT_COLOR = (70, 90, 120)
-PELVIS_HALF_SIZES = (0.1, 0.12, 0.07)
+FRAME_KEYS = ("t", "com", "com_vel", "pelvis_pos", "pelvis_quat", "angmom_body", "foot_pos", "foot_force",
+              "reward", "ref_p", "ref_q", "ref_v", "ref_w", "ref_L", "ref_foot_pos", "ref_foot_force",
+              "ref_contact", "ref_mode", "bodies", "qpos")
+NO_RANDOMIZATION = {"name": "none", "terms": {}}
 
 
-def eval_env_configs(env_cfg, randomization_cfg, speed: float, randomize: bool):
-    """Copies of the env / randomization configs for an evaluation at ``speed``."""
-    env = OmegaConf.create(OmegaConf.to_container(env_cfg, resolve=True))
-    env.command.speed = float(speed)
-    env.init.random_phase = False
-    rand = (OmegaConf.create(OmegaConf.to_container(randomization_cfg, resolve=True)) if randomize
-            else OmegaConf.create({"name": "none", "terms": {}}))
+def eval_env_configs(env_cfg: dict, randomization_cfg: dict | None, speed: float, randomize: bool):
+    """Copies of the (plain) env / randomization configs for an evaluation rollout at ``speed``:
+    the speed fixed, the reference from phase 0, no randomization unless ``randomize``."""
+    env = copy.deepcopy(dict(env_cfg))
+    env["command"] = dict(env.get("command") or {}, speed=float(speed))
+    env["init"] = dict(env.get("init") or {}, random_phase=False)
+    rand = copy.deepcopy(dict(randomization_cfg or NO_RANDOMIZATION)) if randomize else dict(NO_RANDOMIZATION)
     return env, rand
 
 
@@ -61,58 +64,35 @@ def rollout(models: Models, env_factory, speed: float, steps: int, seed: int = 0
     try:
         base = env.base_env
         model = base.sim.models[0]
-        names = [model.body(i).name for i in range(model.nbody)]
-        chains = _leg_chains(names)
-        rec: dict[str, list] = {k: [] for k in (
-            "t", "com", "com_vel", "pelvis_pos", "pelvis_quat", "angmom_body", "foot_pos", "foot_force",
-            "reward", "ref_p", "ref_q", "ref_v", "ref_w", "ref_L", "ref_foot_pos", "ref_foot_force",
-            "ref_contact", "ref_mode", "bodies", "qpos")}
-        td = env.reset()
-        reason = 0
-        survived = 0
+        chains = _leg_chains([model.body(i).name for i in range(model.nbody)])
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            _append(rec, base, 0.0, 0.0)
-            for k in range(int(steps)):
-                td = models.collect_policy(td)
-                td = env.step(td)
-                survived = k + 1
-                _append(rec, base, float(base.episode_time[0]), float(td["next", "reward"].reshape(-1)[0]))
-                if bool(td["next", "done"].reshape(-1)[0]):
-                    reason = int(td["next", "termination_reason"].reshape(-1)[0])
-                    break
-                td = step_mdp(td)
-        out = {k: np.asarray(v) for k, v in rec.items()}
-        out.update(speed=float(speed), steps=survived, requested_steps=int(steps),
-                   terminated=reason > 0, termination_reason=_reason_name(reason),
+            episode = run_episode(env, models.collect_policy, int(steps), lambda td, action: _frame(base, td, action))
+        out = {k: np.asarray([f[k] for f in episode.frames]) for k in FRAME_KEYS}
+        reasons = base.termination_reasons
+        out.update(speed=float(speed), steps=episode.steps, requested_steps=int(steps),
+                   terminated=episode.reason > 0,
+                   termination_reason=reasons[episode.reason] if 0 <= episode.reason < len(reasons)
+                   else str(episode.reason),
                    reference=base.references()[0], chains=chains, model=model)
         return out
     finally:
         env.close()
 
 
-def _append(rec, base, t: float, reward: float) -> None:
+def _frame(base, td, action) -> dict[str, Any]:
+    """Robot 0 after a reset (``action`` None) or a step, and its reference at that time."""
     s = base.last_state
     ref = s.ref
-    rec["t"].append(t)
-    rec["com"].append(s.com[0])
-    rec["com_vel"].append(s.com_vel[0])
-    rec["pelvis_pos"].append(s.pelvis_pos[0])
-    rec["pelvis_quat"].append(s.pelvis_quat[0])
-    rec["angmom_body"].append(s.pelvis_rot[0].T @ s.angmom[0])
-    rec["foot_pos"].append(s.foot_pos[0])
-    rec["foot_force"].append(s.foot_force[0])
-    rec["reward"].append(reward)
-    rec["ref_p"].append(ref["p"][0])
-    rec["ref_q"].append(ref["q"][0])
-    rec["ref_v"].append(ref["v"][0])
-    rec["ref_w"].append(ref["w"][0])
-    rec["ref_L"].append(ref["angular_momentum"][0])
-    rec["ref_foot_pos"].append(ref["foot_pos"][0])
-    rec["ref_foot_force"].append(ref["foot_force"][0])
-    rec["ref_contact"].append(ref["contact"][0])
-    rec["ref_mode"].append(ref["mode_index"][0])
-    rec["bodies"].append(base.sim.datas[0].xpos.copy())
-    rec["qpos"].append(base.sim.datas[0].qpos.copy())
+    return {
+        "t": 0.0 if action is None else float(base.episode_time[0]),
+        "com": s.com[0], "com_vel": s.com_vel[0], "pelvis_pos": s.pelvis_pos[0], "pelvis_quat": s.pelvis_quat[0],
+        "angmom_body": s.pelvis_rot[0].T @ s.angmom[0], "foot_pos": s.foot_pos[0], "foot_force": s.foot_force[0],
+        "reward": 0.0 if action is None else float(td.get("reward").reshape(-1)[0]),
+        "ref_p": ref["p"][0], "ref_q": ref["q"][0], "ref_v": ref["v"][0], "ref_w": ref["w"][0],
+        "ref_L": ref["angular_momentum"][0], "ref_foot_pos": ref["foot_pos"][0],
+        "ref_foot_force": ref["foot_force"][0], "ref_contact": ref["contact"][0], "ref_mode": ref["mode_index"][0],
+        "bodies": base.sim.datas[0].xpos.copy(), "qpos": base.sim.datas[0].qpos.copy(),
+    }
 
 
 def _leg_chains(names: list[str]) -> list[list[int]]:
@@ -124,12 +104,6 @@ def _leg_chains(names: list[str]) -> list[list[int]]:
         if len(chain) > 1:
             chains.append(chain)
     return chains
-
-
-def _reason_name(code: int) -> str:
-    from srbm.env.cassie_env import TERMINATION_REASONS
-
-    return TERMINATION_REASONS[code] if 0 <= code < len(TERMINATION_REASONS) else str(code)
 
 
 def tracking_errors(r: dict[str, Any]) -> dict[str, float]:
@@ -160,73 +134,6 @@ def tracking_errors(r: dict[str, Any]) -> dict[str, float]:
     }
 
 
-# ---------------------------------------------------------------------- recording
-def reference_trajectory(r: dict[str, Any], offset_y: float, rate_hz: float = 200.0):
-    """The reference over the rollout's duration as a :class:`~srbm.Trajectory` (shifted by
-    ``offset_y``), sampled at ``rate_hz``; mode indices count up through the loops."""
-    from srbm.trajectory import Trajectory
-
-    ref = r["reference"]
-    duration = max(float(r["t"][-1]), 1.0 / rate_hz)
-    t = np.linspace(0.0, duration, max(int(round(duration * rate_hz)) + 1, 2))
-    s = ref.at(t)
-    mode = np.asarray(s["mode_index"], int)
-    running = np.concatenate([[0], np.cumsum(mode[1:] != mode[:-1])])
-    names = list(getattr(ref.traj, "modes", []) or [])
-    modes = [names[m] if m < len(names) else f"mode {m}" for m in mode[np.r_[0, np.flatnonzero(np.diff(running)) + 1]]]
-    shift = np.array([0.0, offset_y, 0.0])
-    return Trajectory(t=t, p=s["p"] + shift, q=s["q"], v=s["v"], w=s["w"], contact=np.asarray(s["contact"], bool),
-                      foot_pos=s["foot_pos"] + shift, foot_force=s["foot_force"], mode_index=running,
-                      modes=modes, mass=float(ref.mass), inertia=np.asarray(ref.inertia),
-                      meta={"speed": r["speed"], "reference": True})
-
-
-def log_rollout(rec, r: dict[str, Any], side_offset: float = 1.0, entity: str = "eval") -> None:
-    """Log a :func:`rollout` into the recording ``rec`` (layout in the module docstring)."""
-    from srbm.viz.rerun_rollout import log_rollout as draw
-
-    draw(rec, r.get("model"), _robot_rollout(r), entity, side_offset)
-
-
-def _robot_rollout(r: dict[str, Any]):
-    """A :func:`rollout` as :class:`srbm.viz.rerun_rollout.RobotRollout`, with its plots."""
-    from srbm.viz.rerun_rollout import RobotRollout, reference_over
-
-    series = {
-        "forward_speed": {"robot": r["com_vel"][:, 0], "reference": r["ref_v"][:, 0]},
-        "com_height": {"robot": r["com"][:, 2], "reference": r["ref_p"][:, 2]},
-        "lateral_position": {"robot": r["com"][:, 1], "reference": r["ref_p"][:, 1]},
-        "orientation_error_deg": {"error": np.degrees(quat.angle(r["pelvis_quat"], r["ref_q"]))},
-        "reward": {"reward": r["reward"]},
-    }
-    return RobotRollout(t=r["t"], qpos=r["qpos"], com=r["com"], foot_pos=r["foot_pos"],
-                        foot_force=r["foot_force"], reference=reference_over(r["reference"], r["t"][-1]),
-                        series=series)
-
-
-EVAL_PLOT_TITLES = {"forward_speed": "forward speed [m/s]", "com_height": "CoM height [m]",
-                    "lateral_position": "lateral CoM position [m]",
-                    "orientation_error_deg": "pelvis vs SRBM orientation [deg]", "reward": "reward"}
-
-
-def rollout_blueprint(entity: str = "eval", r: dict[str, Any] | None = None, side_offset: float = 1.0):
-    """3-D view (the camera follows the pelvis, from behind-right) beside the plots."""
-    from srbm.viz.rerun_rollout import rollout_blueprint as layout
-    from srbm.viz.rerun_robot import robot_scene
-
-    roll = _robot_rollout(r) if r is not None else None
-    robot = robot_scene(r.get("model")) if r is not None else None
-    return layout(roll, entity, side_offset, EVAL_PLOT_TITLES, robot=robot)
-
-
-def record_rollout(r: dict[str, Any], path: str | Path, side_offset: float = 1.0, title: str | None = None) -> Path:
-    """Write one rollout to a new ``.rrd`` (temp file, then renamed into place)."""
-    from srbm.viz.rerun_rollout import record_rollout as record
-
-    return record(path, r.get("model"), _robot_rollout(r), "eval", side_offset, EVAL_PLOT_TITLES,
-                  recording_id=f"eval-{uuid.uuid4()}", title=title)
-
-
 def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | None, side_offset: float,
              record: bool, seed: int = 0, tag: str = "", episodes: int = 0,
              make_episode_factory=None) -> list[dict[str, Any]]:
@@ -236,6 +143,7 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
     statistics (:func:`srbm.rl.eval_episodes.evaluate_episodes`) with the recorded rollout's
     :func:`tracking_errors` under ``"rollout"``; else it is the rollout's errors."""
     from srbm.rl.eval_episodes import evaluate_episodes
+    from srbm.viz.rollout_recordings import record_eval_rollout
 
     results = []
     for speed in speeds:
@@ -243,8 +151,8 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
         errors = tracking_errors(r)
         if record and out_dir is not None:
             name = f"{tag}speed_{float(speed):.2f}.rrd"
-            errors["recording"] = str(record_rollout(r, Path(out_dir) / name, side_offset,
-                                                     title=f"eval {tag}{float(speed):.2f} m/s"))
+            errors["recording"] = str(record_eval_rollout(r, Path(out_dir) / name, side_offset,
+                                                          title=f"eval {tag}{float(speed):.2f} m/s"))
         if int(episodes) > 0 and make_episode_factory is not None:
             result = evaluate_episodes(models, make_episode_factory(float(speed)), float(speed), int(episodes),
                                        steps, seed=seed)
@@ -255,50 +163,50 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
     return results
 
 
-
 def policy_env_config(env_cfg, state: dict[str, Any]):
-    """``env_cfg`` with the policy's action interface (``env.pd``: gains, action scale and centre)
-    taken from its checkpoint: a policy's actions mean what they meant in training."""
+    """A copy of ``env_cfg`` (a mapping, of the same kind) with the policy's action interface
+    (``env.pd``: gains, action scale and centre) taken from its checkpoint: a policy's actions
+    mean what they meant in training."""
     saved = ((state.get("config") or {}).get("env") or {}).get("pd")
-    env = OmegaConf.create(OmegaConf.to_container(env_cfg, resolve=True))
+    env = copy.deepcopy(env_cfg)
     if saved:
-        env.pd = OmegaConf.merge(env.pd, saved)
+        if env.get("pd") is None:
+            env["pd"] = {}
+        pd = env["pd"]
+        for key, value in saved.items():   # the checkpoint's values replace the command's, key by key
+            pd[key] = copy.deepcopy(value)
     return env
 
 
-def evaluate_checkpoint(cfg, out_dir: Path, provider) -> dict[str, Any]:
-    """``task=eval``: the checkpoint's policy at ``speed`` (else ``train.eval.speeds``); the
-    networks and the reward come from the checkpoint, the environment from ``cfg.env``."""
-    from srbm.io import atomic_write_json
-    from srbm.rl.collector import env_factory
-    from srbm.rl.models import make_models
-    from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
+def evaluate_checkpoint(run, checkpoint: str | Path, speeds: list[float], out_dir: Path, provider) -> dict[str, Any]:
+    """The checkpoint's policy at each of ``speeds`` (:func:`evaluate`, recordings under
+    ``out_dir``); the networks and the reward come from the checkpoint, the environment from
+    ``run`` (an :class:`srbm.rl.inputs.RLRun`) but for the policy's ``env.pd``. Returns the
+    summary (``srbm.tasks.evaluate`` writes it)."""
     from srbm.errors import ConfigError
+    from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
+    from srbm.rl.collector import env_factory
+    from srbm.rl.eval_episodes import episode_env_configs
+    from srbm.rl.models import make_models
 
-    path = resolve_checkpoint(cfg.checkpoint)
+    path = resolve_checkpoint(checkpoint)
     state = load_checkpoint(path)
-    ecfg = cfg.train.eval
-    speeds = [float(cfg.speed)] if cfg.get("speed") is not None else [float(s) for s in ecfg.speeds]
+    ecfg = run.train.eval
     lo, hi = provider.speed_range
     bad = [s for s in speeds if not lo - 1e-9 <= s <= hi + 1e-9]
     if bad:
         raise ConfigError(f"speed {bad[0]} is outside the reference library's range [{lo}, {hi}] m/s")
-    mjcf = cfg.robot.get("mjcf") if cfg.get("robot") is not None else None
-    model_cfg = state["model_config"]
-    reward_cfg = OmegaConf.create(state["reward"])
-
-    termination_cfg = cfg.get("termination")
-    env_base = policy_env_config(cfg.env, state)
+    model_cfg, reward_cfg = state["model_config"], state["reward"]
+    env_base = policy_env_config(run.env, state)
 
     def make_factory(speed: float):
-        env_cfg, rand_cfg = eval_env_configs(env_base, cfg.randomization, speed, bool(ecfg.randomize))
-        return env_factory(env_cfg, reward_cfg, rand_cfg, provider, mjcf, model_cfg, termination_cfg=termination_cfg)
+        env_cfg, rand_cfg = eval_env_configs(env_base, run.randomization, speed, bool(ecfg.randomize))
+        return env_factory(env_cfg, reward_cfg, rand_cfg, provider, run.mjcf, model_cfg,
+                           termination_cfg=run.termination)
 
     def make_episode_factory(speed: float):
-        from srbm.rl.eval_episodes import episode_env_configs
-
-        return env_factory(episode_env_configs(env_base, speed), reward_cfg, cfg.randomization, provider, mjcf,
-                           model_cfg, termination_cfg=termination_cfg)
+        return env_factory(episode_env_configs(env_base, speed), reward_cfg, run.randomization, provider, run.mjcf,
+                           model_cfg, termination_cfg=run.termination)
 
     probe = make_factory(speeds[0])(num_envs=1, seed=0, seed_torch=False)
     try:
@@ -308,14 +216,11 @@ def evaluate_checkpoint(cfg, out_dir: Path, provider) -> dict[str, Any]:
         probe.close()
     models.load_state_dict(state["models"])
     results = evaluate(models, make_factory, speeds, int(ecfg.steps), Path(out_dir), float(ecfg.side_offset),
-                       bool(ecfg.record), seed=int(cfg.seed), episodes=int(ecfg.get("episodes", 0)),
+                       bool(ecfg.record), seed=run.seed, episodes=int(ecfg.episodes),
                        make_episode_factory=make_episode_factory)
-    summary = {"task": "eval", "checkpoint": str(path), "iteration": int(state["iteration"]),
-               "env_steps": int(state["env_steps"]), "reward": state["reward"].get("name"),
-               "sim": OmegaConf.to_container(cfg.env.sim, resolve=True) if "sim" in cfg.env else None,
-               "randomization": cfg.randomization.get("name"), "results": results}
-    atomic_write_json(Path(out_dir) / "summary.json", summary)
-    return summary
+    return {"task": "eval", "checkpoint": str(path), "iteration": int(state["iteration"]),
+            "env_steps": int(state["env_steps"]), "reward": state["reward"].get("name"),
+            "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "results": results}
 
 
 EPISODE_COLUMNS = (("speed", "speed", "{:.2f}"), ("episodes", "episodes", "{:d}"),

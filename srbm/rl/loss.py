@@ -10,7 +10,7 @@ padded steps of whole-trajectory minibatches contribute nothing, not even to the
 normalisation, the approximate KL, the clip fraction or the explained variance) with TorchRL's
 ``GAE(shifted=False, deactivate_vmap=True)``. With recurrent networks both must run under
 ``set_recurrent_mode(True)`` over ``[batch, time]`` tensordicts
-(:func:`srbm.rl.trainer.recurrent`): log-probabilities and values then match the ones of the
+(:func:`srbm.rl.ppo_update.recurrent`): log-probabilities and values then match the ones of the
 collection steps; out of recurrent mode they are silently wrong. ``shifted=True`` and vmap both
 break with an LSTM critic (NOTES.md).
 
@@ -132,11 +132,9 @@ def clip_ppo(actor, critic, *, gamma: float = 0.95, lmbda: float = 0.95, clip_ep
 
 
 def make_loss(loss_cfg, actor, critic) -> Loss:
-    from srbm.rl.models import _plain
-
-    cfg = _plain(loss_cfg)
-    kwargs = {k: v for k, v in cfg.items() if k != "kind"}
-    return LOSSES.get(str(cfg["kind"]))(actor, critic, **kwargs)
+    """The loss of ``loss_cfg`` (a mapping: ``kind`` and that builder's keyword arguments)."""
+    kwargs = {k: v for k, v in loss_cfg.items() if k != "kind"}
+    return LOSSES.get(str(loss_cfg["kind"]))(actor, critic, **kwargs)
 
 
 @dataclass

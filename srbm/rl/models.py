@@ -142,7 +142,8 @@ def _activation(name: str) -> type[nn.Module]:
 
 
 def build_network(cfg, in_features: int, out_features: int, name: str) -> tuple[TensorDictModuleBase, bool]:
-    kwargs = {k: v for k, v in _plain(cfg).items() if k != "kind"}
+    """The network of ``cfg`` (a mapping: ``kind`` and that builder's keyword arguments)."""
+    kwargs = {k: v for k, v in cfg.items() if k != "kind"}
     return NETWORKS.get(str(cfg["kind"]))(in_features, out_features, name, **kwargs)
 
 
@@ -169,8 +170,8 @@ class Models:
 
 
 def make_models(model_cfg, obs_dim: int, action_spec) -> Models:
-    """The actor, the critic and the collection policy of ``train.model``."""
-    cfg = _plain(model_cfg)
+    """The actor, the critic and the collection policy of ``train.model`` (a mapping)."""
+    cfg = model_cfg
     action_dim = int(action_spec.shape[-1])
     obs_norm = RunningNorm(obs_dim, clip=cfg.get("obs_norm_clip", 10.0), enabled=cfg.get("obs_norm", True))
     norm = TensorDictModule(obs_norm, in_keys=[OBS_KEY], out_keys=[NORM_KEY])
@@ -197,13 +198,3 @@ def primers(models: Models):
     if not models.recurrent:
         return None
     return get_primers_from_module(models.collect_policy)
-
-
-def _plain(cfg) -> dict:
-    from omegaconf import DictConfig, OmegaConf
-    if isinstance(cfg, DictConfig):
-        return OmegaConf.to_container(cfg, resolve=True)
-    if hasattr(cfg, "__dataclass_fields__"):
-        import dataclasses
-        return dataclasses.asdict(cfg)
-    return dict(cfg)

@@ -12,8 +12,10 @@ The sub-configs of the three builders (``train.model.actor`` / ``train.model.cri
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Mapping, Optional
 
 from hydra.core.config_store import ConfigStore
 
@@ -131,6 +133,22 @@ class TrainConfig:
     rerun: bool = True                      # per-iteration scalars to metrics.rrd
     eval: EvalConfig = field(default_factory=EvalConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
+
+
+def from_plain(cls, data: Mapping[str, Any]):
+    """An instance of the dataclass ``cls`` from plain ``data`` (nested dataclasses from nested
+    dicts; a missing field keeps its default; a key the schema lacks is an error)."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    extra = sorted(set(data) - names)
+    if extra:
+        raise ValueError(f"{cls.__name__} has no field {extra[0]!r}")
+    kwargs = {}
+    for name, value in data.items():
+        kind = hints[name]
+        kwargs[name] = from_plain(kind, value) if dataclasses.is_dataclass(kind) and isinstance(value, Mapping) \
+            else value
+    return cls(**kwargs)
 
 
 def register_train_schemas(cs: ConfigStore) -> None:

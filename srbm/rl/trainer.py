@@ -24,6 +24,11 @@ One iteration:
    (:mod:`srbm.rl.evaluate`: a recorded rollout and ``eval.episodes`` randomized episodes) every
    ``eval.every``.
 
+The pieces live beside it: :mod:`srbm.rl.ppo_update` (steps 2-4), :mod:`srbm.rl.resume`,
+:mod:`srbm.rl.interrupts`, :mod:`srbm.rl.ablation`, :mod:`srbm.rl.checkpoint`,
+:mod:`srbm.rl.metrics`. The trainer takes an :class:`srbm.rl.inputs.RLRun` (plain data) and
+returns the run's summary; ``srbm.tasks.train`` builds the one and writes the other.
+
 Checkpoints (``checkpoint.pt`` in the run directory, replaced atomically) hold the networks
 (with the normaliser's statistics), the optimizer, the iteration and step counters, the wall
 time, the metrics rows and the torch RNG state. ``train.resume=PATH`` (a checkpoint or a run
@@ -39,53 +44,29 @@ status 130, printing where the run is).
 
 from __future__ import annotations
 
+import dataclasses
 import math
-import signal
 import sys
-import threading
 import time
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
-from torchrl.modules import set_recurrent_mode
 
-from srbm.io import atomic_write_json
-from srbm.rl.collector import env_factory, make_collector, robots, worker_seed
+from srbm.errors import ConfigError
+from srbm.rl.ablation import ablate
+from srbm.rl.checkpoint import CHECKPOINT, CHECKPOINT_FORMAT, save_checkpoint
+from srbm.rl.collector import env_factory, make_collector, robots, sync_weights, worker_seed
 from srbm.rl.eval_episodes import episode_env_configs
 from srbm.rl.evaluate import eval_env_configs, evaluate
-from srbm.rl.loss import explained_variance, make_loss, make_optimizer
+from srbm.rl.inputs import RLRun
+from srbm.rl.interrupts import Interrupts
+from srbm.rl.loss import make_loss, make_optimizer
 from srbm.rl.metrics import MetricsLog
-from srbm.rl.minibatch import make_minibatches
 from srbm.rl.models import make_models
-from srbm.errors import ConfigError
-
-from srbm.rl.checkpoint import (CHECKPOINT, CHECKPOINT_FORMAT, load_checkpoint,  # noqa: F401  (re-exported)
-                                resolve_checkpoint, save_checkpoint)
-LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
-             "explained_variance")
-
-
-def recurrent():
-    """Context under which LSTM modules process ``[batch, time]`` sequences."""
-    return set_recurrent_mode(True)
-
-
-def ablate(reward_cfg, names) -> DictConfig:
-    """A copy of the reward config with the weights of ``names`` set to 0."""
-    out = OmegaConf.create(OmegaConf.to_container(reward_cfg, resolve=True))
-    names = list(names or [])
-    for name in names:
-        if name not in out.terms:
-            raise ConfigError(f"train.ablate_terms: the {out.get('name')!r} reward has no term {name!r} "
-                              f"(terms: {', '.join(out.terms)})")
-        out.terms[name].weight = 0.0
-    if names and not any(float(t.weight) != 0.0 for t in out.terms.values()):
-        raise ConfigError("train.ablate_terms removes every reward term")
-    return out
+from srbm.rl.ppo_update import episode_stats, ppo_update
+from srbm.rl.resume import load_resumable
 
 
 def sizes(tcfg) -> tuple[int, int, int]:
@@ -98,79 +79,24 @@ def sizes(tcfg) -> tuple[int, int, int]:
     return n, steps, n * steps
 
 
-# settings a resumed run must share with its checkpoint (the budget, collector sizes, learning
-# rates, evaluation and logging may change)
-RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "termination", "reference.library",
-                     "train.ablate_terms")
-
-
-def resume_mismatches(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
-    """``key (checkpoint A, now B)`` for every RESUME_MUST_MATCH key whose values differ."""
-    def get(tree, dotted):
-        for part in dotted.split("."):
-            if not isinstance(tree, dict) or part not in tree:
-                return None
-            tree = tree[part]
-        return tree
-
-    out = []
-    for key in RESUME_MUST_MATCH:
-        a, b = get(saved, key), get(current, key)
-        if a == b:
-            continue
-        if isinstance(a, dict) and isinstance(b, dict):
-            out.append(f"{key}." + ", ".join(sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))))
-        else:
-            out.append(f"{key} (checkpoint {a!r}, now {b!r})")
-    return out
-
-
-class _Interrupts:
-    """SIGINT / SIGTERM: immediate while collecting, deferred to the end of an update or of the
-    collector's start-up (its worker processes must exist to be shut down)."""
-
-    def __init__(self) -> None:
-        self.phase = "setup"
-        self.requested = False
-        self._old: dict[int, Any] = {}
-
-    def install(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-
-    def restore(self) -> None:
-        for sig, handler in self._old.items():
-            signal.signal(sig, handler)
-        self._old.clear()
-
-    def _handle(self, signum, frame) -> None:
-        if self.phase not in ("update", "startup") or self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-        print("\nsrbm: stopping after this update (a checkpoint follows); press Ctrl-C again to stop now, "
-              "without saving", file=sys.stderr, flush=True)
-
-
 class Trainer:
-    def __init__(self, cfg: DictConfig, out_dir: Path, provider) -> None:
+    def __init__(self, run: RLRun, out_dir: Path, provider) -> None:
+        if not isinstance(run, RLRun):
+            raise TypeError(f"Trainer takes an srbm.rl.inputs.RLRun (srbm.tasks.rl_config.rl_run(cfg)), "
+                            f"not {type(run).__name__}")
         torch.set_num_threads(1)
-        self.cfg = cfg
-        self.tcfg = cfg.train
+        self.run_inputs = run
+        self.tcfg = run.train
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.provider = provider
-        seed = int(cfg.seed)
-        torch.manual_seed(seed)
-        np.random.seed(seed)
+        self.seed = int(run.seed)
+        torch.manual_seed(self.seed)
+        np.random.seed(self.seed)
 
-        self.reward_cfg = ablate(cfg.reward, self.tcfg.ablate_terms)
-        mjcf = cfg.robot.get("mjcf") if cfg.get("robot") is not None else None
-        self.mjcf = None if mjcf is None else str(mjcf)
-        self.termination_cfg = cfg.get("termination")
-        self.factory = env_factory(cfg.env, self.reward_cfg, cfg.randomization, provider, self.mjcf, self.tcfg.model,
-                                   termination_cfg=self.termination_cfg)
+        self.reward_cfg = ablate(run.reward or {}, self.tcfg.ablate_terms)
+        self.model_cfg = dataclasses.asdict(self.tcfg.model)
+        self.factory = self._factory(run.env, run.randomization)
         probe = self.factory(num_envs=1, seed=0, seed_torch=False)
         try:
             self.obs_dim = int(probe.observation_spec["observation"].shape[-1])
@@ -180,10 +106,9 @@ class Trainer:
         finally:
             probe.close()
 
-        self.models = make_models(self.tcfg.model, self.obs_dim, self.action_spec)
-        self.loss = make_loss(self.tcfg.loss, self.models.actor, self.models.critic)
-        self.optim = make_optimizer(self.models.actor, self.models.critic,
-                                    **OmegaConf.to_container(self.tcfg.optim, resolve=True))
+        self.models = make_models(self.model_cfg, self.obs_dim, self.action_spec)
+        self.loss = make_loss(dataclasses.asdict(self.tcfg.loss), self.models.actor, self.models.critic)
+        self.optim = make_optimizer(self.models.actor, self.models.critic, **dataclasses.asdict(self.tcfg.optim))
         self.robots, _, self.frames_per_iteration = sizes(self.tcfg)
 
         self.iteration = 0
@@ -191,13 +116,17 @@ class Trainer:
         self.wall_time = 0.0
         self.rows: list[dict[str, Any]] = []
         self.resumed_from: str | None = None
-        resume = self.tcfg.get("resume") or cfg.get("resume")
-        if resume:
-            self._resume(resume)
+        if run.resume:
+            self._resume(run.resume)
         # the budget is in environment steps: whole iterations until env_steps >= total_frames
         # (at least one for a new run), so a resume with other collector sizes still meets it
-        remaining = max(int(self.tcfg.total_frames) - self.env_steps, 0 if resume else 1)
+        remaining = max(int(self.tcfg.total_frames) - self.env_steps, 0 if run.resume else 1)
         self.iterations = self.iteration + math.ceil(remaining / self.frames_per_iteration)
+
+    def _factory(self, env_cfg, randomization_cfg):
+        run = self.run_inputs
+        return env_factory(env_cfg, self.reward_cfg, randomization_cfg, self.provider, run.mjcf, self.model_cfg,
+                           termination_cfg=run.termination)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint_state(self) -> dict[str, Any]:
@@ -211,33 +140,24 @@ class Trainer:
             "optimizer": self.optim.adam.state_dict(),
             "torch_rng": torch.get_rng_state(),
             "metrics": self.rows,
-            "model_config": OmegaConf.to_container(self.tcfg.model, resolve=True),
+            "model_config": self.model_cfg,
             "obs_dim": self.obs_dim,
-            "reward": OmegaConf.to_container(self.reward_cfg, resolve=True),
+            "reward": self.reward_cfg,
             "reward_terms": self.term_names,
-            "config": OmegaConf.to_container(self.cfg, resolve=True),
+            "config": self.run_inputs.config,
         }
 
     def save(self) -> Path:
         return save_checkpoint(self.out_dir / CHECKPOINT, self.checkpoint_state())
 
     def _resume(self, path) -> None:
-        file = resolve_checkpoint(path)
-        state = load_checkpoint(file)
-        mine = OmegaConf.to_container(self.tcfg.model, resolve=True)
-        if state["model_config"] != mine:
-            raise ConfigError(f"train.model differs from the checkpoint's ({file}): {state['model_config']}")
-        if state.get("reward_terms") != self.term_names:
-            raise ConfigError(f"the reward terms differ from the checkpoint's ({file}): {state.get('reward_terms')}")
-        differ = resume_mismatches(state.get("config") or {}, OmegaConf.to_container(self.cfg, resolve=True))
-        if differ:
-            raise ConfigError(f"resuming {file} needs the run's own settings; these differ: {'; '.join(differ)}. "
-                              "Pass the checkpoint's values, or start a new run")
+        file, state = load_resumable(path, self.model_cfg, self.term_names, self.run_inputs.config)
         self.models.load_state_dict(state["models"])
         self.optim.adam.load_state_dict(state["optimizer"])
         # the command's learning rates and Adam epsilon apply (and are what metrics.csv logs)
-        for group, lr in zip(self.optim.adam.param_groups, (self.tcfg.optim.actor_lr, self.tcfg.optim.critic_lr)):
-            group["lr"], group["eps"] = float(lr), float(self.tcfg.optim.eps)
+        optim = self.tcfg.optim
+        for group, lr in zip(self.optim.adam.param_groups, (optim.actor_lr, optim.critic_lr)):
+            group["lr"], group["eps"] = float(lr), float(optim.eps)
         torch.set_rng_state(state["torch_rng"])
         self.iteration = int(state["iteration"])
         self.env_steps = int(state["env_steps"])
@@ -248,107 +168,26 @@ class Trainer:
 
     # ------------------------------------------------------------------ one iteration
     def episode_stats(self, data) -> dict[str, Any]:
-        nxt = data["next"]
-        done = nxt["done"].reshape(-1)
-        lengths = nxt["step_count"].reshape(-1)[done].double()
-        returns = nxt["episode_reward"].reshape(-1)[done].double()
-        reasons = nxt["termination_reason"].reshape(-1)[done]
-        row: dict[str, Any] = {
-            "mean_episode_length": float(lengths.mean()) if lengths.numel() else math.nan,
-            "mean_return": float(returns.mean()) if returns.numel() else math.nan,
-            "episodes": int(done.sum()),
-            "mean_reward": float(nxt["reward"].double().mean()),
-        }
-        for name in self.term_names:
-            row[f"reward_{name}"] = float(nxt["reward_terms", name].double().mean())
-        n = max(int(done.sum()), 1)
-        for code, name in enumerate(self.termination_reasons):
-            key = "truncated" if name == "none" else name
-            row[f"terminated_{key}"] = float((reasons == code).sum()) / n
-        return row
+        return episode_stats(data, self.term_names, self.termination_reasons)
 
     def update(self, data) -> dict[str, Any]:
-        """GAE, then up to ``epochs`` passes of minibatch PPO steps over ``data`` (whole
-        trajectories or chunks, :mod:`srbm.rl.minibatch`); with ``target_kl`` the passes stop
-        after the first epoch whose mean approximate KL exceeds it."""
-        u = self.tcfg.sgd
-        data = data.reshape(-1, data.shape[-1])                     # [robots, T]
-        if "state_value" in data.keys():     # the collection policy's value: recomputed below
-            del data["state_value"]
-        start = time.perf_counter()
-        with torch.no_grad(), recurrent():
-            self.loss.advantage(data)
-        gae_s = time.perf_counter() - start
-        row: dict[str, Any] = {"explained_variance_before": float(explained_variance(
-            data["state_value"].reshape(-1), data["value_target"].reshape(-1)))}
-        batches = make_minibatches(u.minibatch, data, batch_size=int(u.batch_size), seq_len=int(u.seq_len))
-        target_kl = None if u.get("target_kl") is None else float(u.target_kl)
-        sums: dict[str, list[float]] = defaultdict(list)
-        first_epoch_critic: list[float] = []
-        first_epoch_objective: list[float] = []
-        epochs_done, adam_steps, stopped = 0, 0, False
-        for epoch in range(int(u.epochs)):
-            epoch_kl: list[float] = []
-            epoch_objective: list[float] = []
-            for batch in batches.epoch():
-                with recurrent():
-                    out = self.loss.module(batch)
-                total = sum(out[k] for k in ("loss_objective", "loss_critic", "loss_entropy") if k in out.keys())
-                total.backward()
-                norms = self.optim.step()
-                adam_steps += 1
-                for key in LOSS_KEYS:
-                    if key in out.keys():
-                        sums[key].append(float(out[key].detach().mean()))
-                for name, value in norms.items():
-                    sums[f"grad_norm_{name}"].append(value)
-                epoch_kl.append(float(out["kl_approx"]))
-                epoch_objective.append(float(out["loss_objective"].detach()))
-                if epoch == 0:
-                    first_epoch_critic.append(float(out["loss_critic"].detach()))
-                    first_epoch_objective.append(epoch_objective[-1])
-            epochs_done += 1
-            if target_kl is not None and float(np.mean(epoch_kl)) > target_kl:
-                stopped = True
-                break
-        with torch.no_grad():
-            self.models.obs_norm.update(data["observation"])
-        row.update({k: float(np.mean(v)) for k, v in sums.items()})
-        # the critic's fit within this iteration: first epoch vs last epoch (all minibatches)
-        row["loss_critic_first_epoch"] = float(np.mean(first_epoch_critic))
-        last = sums["loss_critic"][-len(first_epoch_critic):]
-        row["loss_critic_last_epoch"] = float(np.mean(last))
-        # the surrogate on the first epoch's minibatches and on the last's (data earlier epochs trained on)
-        row["loss_objective_first_epoch"] = float(np.mean(first_epoch_objective))
-        row["loss_objective_last_epoch"] = float(np.mean(epoch_objective))
-        row["advantage_std"] = float(data["advantage"].std())
-        row["value_target_mean"] = float(data["value_target"].mean())
-        row["action_std"] = float(self.models.action_scale.log_std.detach().exp().mean())
-        row["minibatches"] = adam_steps
-        row["adam_steps"] = adam_steps
-        row["epochs"] = epochs_done
-        row["kl_early_stop"] = int(stopped)
-        row["sgd_units"] = batches.count          # trajectories (or chunks) in the batch
-        row["padding_fraction"] = batches.padding_fraction
-        row["gae_s"] = gae_s
-        return row
+        """:func:`srbm.rl.ppo_update.ppo_update` with this trainer's networks, loss and optimizer."""
+        return ppo_update(self.models, self.loss, self.optim, data, self.tcfg.sgd)
 
     # ------------------------------------------------------------------ evaluation
     def eval_factory(self, speed: float):
-        ecfg = self.tcfg.eval
-        env_cfg, rand_cfg = eval_env_configs(self.cfg.env, self.cfg.randomization, speed, bool(ecfg.randomize))
-        return env_factory(env_cfg, self.reward_cfg, rand_cfg, self.provider, self.mjcf, self.tcfg.model,
-                           termination_cfg=self.termination_cfg)
+        run = self.run_inputs
+        env_cfg, rand_cfg = eval_env_configs(run.env, run.randomization, speed, bool(self.tcfg.eval.randomize))
+        return self._factory(env_cfg, rand_cfg)
 
     def episode_factory(self, speed: float):
         """Env factory of the randomized evaluation episodes (the training distribution at ``speed``)."""
-        return env_factory(episode_env_configs(self.cfg.env, speed), self.reward_cfg, self.cfg.randomization,
-                           self.provider, self.mjcf, self.tcfg.model, termination_cfg=self.termination_cfg)
+        return self._factory(episode_env_configs(self.run_inputs.env, speed), self.run_inputs.randomization)
 
     def evaluate(self, speeds, out_dir: Path | None, tag: str = "") -> list[dict[str, Any]]:
         ecfg = self.tcfg.eval
         return evaluate(self.models, self.eval_factory, speeds, int(ecfg.steps), out_dir,
-                        float(ecfg.side_offset), bool(ecfg.record), seed=int(self.cfg.seed), tag=tag,
+                        float(ecfg.side_offset), bool(ecfg.record), seed=self.seed, tag=tag,
                         episodes=int(ecfg.episodes), make_episode_factory=self.episode_factory)
 
     def _training_eval(self) -> dict[str, Any]:
@@ -366,18 +205,19 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> dict[str, Any]:
+        """Train to the budget (see the module docstring); the run's summary."""
         from tqdm import tqdm
 
         tcfg = self.tcfg
         reward_name = str(self.reward_cfg.get("name"))
         log = MetricsLog(self.out_dir, self.rows, rerun=bool(tcfg.rerun),
-                         title=f"train {reward_name} seed {int(self.cfg.seed)}")
+                         title=f"train {reward_name} seed {self.seed}")
         self.rows = log.rows
-        interrupts = _Interrupts()
+        interrupts = Interrupts()
         bar = tqdm(total=self.env_steps + (self.iterations - self.iteration) * self.frames_per_iteration,
                    initial=self.env_steps, unit="step",
                    unit_scale=True, dynamic_ncols=True, disable=not bool(tcfg.progress), file=sys.stderr,
-                   desc=f"{reward_name} seed {int(self.cfg.seed)}", mininterval=1.0)
+                   desc=f"{reward_name} seed {self.seed}", mininterval=1.0)
         collector = None
         consistent = True
         finished = False
@@ -388,7 +228,7 @@ class Trainer:
             if self.iteration < self.iterations:
                 interrupts.phase = "startup"   # deferred like an update: the workers must be shut down
                 collector = make_collector(tcfg.collector, self.factory, self.models.collect_policy,
-                                           self.frames_per_iteration, worker_seed(int(self.cfg.seed), self.iteration))
+                                           self.frames_per_iteration, worker_seed(self.seed, self.iteration))
                 torch.set_num_threads(1)
                 batches = iter(collector)
                 if interrupts.requested:
@@ -406,7 +246,7 @@ class Trainer:
                     row.update(self.update(data))
                 finally:
                     torch.set_num_threads(1)
-                collector.update_policy_weights_()
+                sync_weights(collector, self.models.collect_policy)
                 t2 = time.perf_counter()
                 self.iteration += 1
                 self.env_steps += self.frames_per_iteration
@@ -454,9 +294,7 @@ class Trainer:
                 if eval_every >= 0 else []
         finally:
             log.close()
-        summary = self.summary(path, final)
-        atomic_write_json(self.out_dir / "summary.json", summary)
-        return summary
+        return self.summary(path, final)
 
     def summary(self, checkpoint: Path, final_eval: list[dict[str, Any]]) -> dict[str, Any]:
         last = self.rows[-1] if self.rows else {}
@@ -465,7 +303,7 @@ class Trainer:
             "task": "train",
             "reward": str(self.reward_cfg.get("name")),
             "ablate_terms": list(self.tcfg.ablate_terms),
-            "seed": int(self.cfg.seed),
+            "seed": self.seed,
             "iterations": self.iteration,
             "env_steps": self.env_steps,
             "frames_per_iteration": self.frames_per_iteration,
@@ -484,7 +322,3 @@ class Trainer:
 
 def _measured(value):
     return None if value is None or (isinstance(value, float) and math.isnan(value)) else value
-
-
-def train(cfg: DictConfig, out_dir: Path, provider) -> dict[str, Any]:
-    return Trainer(cfg, out_dir, provider).run()

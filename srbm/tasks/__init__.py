@@ -12,7 +12,8 @@ def load_tasks() -> None:
     """Import the modules that register tasks (optional ones may be absent)."""
     import importlib
 
-    for module in ("srbm.tasks.solve", "srbm.tasks.library", "srbm.tasks.rollout", "srbm.tasks.train"):
+    for module in ("srbm.tasks.solve", "srbm.tasks.library", "srbm.tasks.rollout", "srbm.tasks.train",
+                   "srbm.tasks.evaluate", "srbm.tasks.compare", "srbm.tasks.publish"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as exc:

@@ -1,5 +1,5 @@
 """A simulated robot beside its SRBM reference, in Rerun: the recording of ``task=rollout``
-(:mod:`srbm.env.rollout`) and of ``task=eval`` (:mod:`srbm.rl.evaluate`).
+and of ``task=eval`` (both handed over by :mod:`srbm.viz.rollout_recordings`).
 
 Layout of what :func:`log_rollout` writes under ``<entity>``::
 

@@ -1,0 +1,123 @@
+"""One PPO update over a collected batch, and the batch's episode statistics.
+
+:func:`ppo_update`: GAE over the whole ``[robots, T]`` batch under ``set_recurrent_mode(True)``
+(values of the recurrent critic from the hidden states stored during collection), then up to
+``sgd.epochs`` passes over shuffled minibatches (:mod:`srbm.rl.minibatch`: whole trajectories
+or chunks), each a masked clipped-PPO step (:class:`srbm.rl.loss.MaskedClipPPO`) under
+recurrent mode; with ``sgd.target_kl`` the passes stop after an epoch whose mean approximate KL
+exceeds it. Then the observation normaliser takes in the batch (after the update, so that every
+update sees the statistics its data were collected with).
+
+:func:`episode_stats`: the episodes that ended in the batch (length, return, why they ended)
+and each reward term's mean contribution per step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+import torch
+from torchrl.modules import set_recurrent_mode
+
+from srbm.rl.loss import explained_variance
+from srbm.rl.minibatch import make_minibatches
+
+LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
+             "explained_variance")
+
+
+def recurrent():
+    """Context under which LSTM modules process ``[batch, time]`` sequences."""
+    return set_recurrent_mode(True)
+
+
+def episode_stats(data, term_names, termination_reasons) -> dict[str, Any]:
+    """Episode lengths and returns of the batch's finished episodes, per-step reward terms and
+    the fraction of finished episodes each termination reason ended (``truncated``: the limit)."""
+    nxt = data["next"]
+    done = nxt["done"].reshape(-1)
+    lengths = nxt["step_count"].reshape(-1)[done].double()
+    returns = nxt["episode_reward"].reshape(-1)[done].double()
+    reasons = nxt["termination_reason"].reshape(-1)[done]
+    row: dict[str, Any] = {
+        "mean_episode_length": float(lengths.mean()) if lengths.numel() else math.nan,
+        "mean_return": float(returns.mean()) if returns.numel() else math.nan,
+        "episodes": int(done.sum()),
+        "mean_reward": float(nxt["reward"].double().mean()),
+    }
+    for name in term_names:
+        row[f"reward_{name}"] = float(nxt["reward_terms", name].double().mean())
+    n = max(int(done.sum()), 1)
+    for code, name in enumerate(termination_reasons):
+        key = "truncated" if name == "none" else name
+        row[f"terminated_{key}"] = float((reasons == code).sum()) / n
+    return row
+
+
+def ppo_update(models, loss, optim, data, sgd) -> dict[str, Any]:
+    """GAE, then the minibatch PPO passes over ``data`` (see the module docstring); ``sgd`` is a
+    :class:`srbm.rl.schema.SGDConfig`. Returns the iteration's optimisation metrics."""
+    data = data.reshape(-1, data.shape[-1])                     # [robots, T]
+    if "state_value" in data.keys():     # the collection policy's value: recomputed below
+        del data["state_value"]
+    start = time.perf_counter()
+    with torch.no_grad(), recurrent():
+        loss.advantage(data)
+    gae_s = time.perf_counter() - start
+    row: dict[str, Any] = {"explained_variance_before": float(explained_variance(
+        data["state_value"].reshape(-1), data["value_target"].reshape(-1)))}
+    batches = make_minibatches(sgd.minibatch, data, batch_size=int(sgd.batch_size), seq_len=int(sgd.seq_len))
+    target_kl = None if sgd.target_kl is None else float(sgd.target_kl)
+    sums: dict[str, list[float]] = defaultdict(list)
+    first_epoch_critic: list[float] = []
+    first_epoch_objective: list[float] = []
+    epochs_done, adam_steps, stopped = 0, 0, False
+    epoch_objective: list[float] = []
+    for epoch in range(int(sgd.epochs)):
+        epoch_kl: list[float] = []
+        epoch_objective = []
+        for batch in batches.epoch():
+            with recurrent():
+                out = loss.module(batch)
+            total = sum(out[k] for k in ("loss_objective", "loss_critic", "loss_entropy") if k in out.keys())
+            total.backward()
+            norms = optim.step()
+            adam_steps += 1
+            for key in LOSS_KEYS:
+                if key in out.keys():
+                    sums[key].append(float(out[key].detach().mean()))
+            for name, value in norms.items():
+                sums[f"grad_norm_{name}"].append(value)
+            epoch_kl.append(float(out["kl_approx"]))
+            epoch_objective.append(float(out["loss_objective"].detach()))
+            if epoch == 0:
+                first_epoch_critic.append(float(out["loss_critic"].detach()))
+                first_epoch_objective.append(epoch_objective[-1])
+        epochs_done += 1
+        if target_kl is not None and float(np.mean(epoch_kl)) > target_kl:
+            stopped = True
+            break
+    with torch.no_grad():
+        models.obs_norm.update(data["observation"])
+    row.update({k: float(np.mean(v)) for k, v in sums.items()})
+    # the critic's fit within this iteration: first epoch vs last epoch (all minibatches)
+    row["loss_critic_first_epoch"] = float(np.mean(first_epoch_critic))
+    row["loss_critic_last_epoch"] = float(np.mean(sums["loss_critic"][-len(first_epoch_critic):]))
+    # the surrogate on the first epoch's minibatches and on the last's (data earlier epochs trained on)
+    row["loss_objective_first_epoch"] = float(np.mean(first_epoch_objective))
+    row["loss_objective_last_epoch"] = float(np.mean(epoch_objective))
+    row["advantage_std"] = float(data["advantage"].std())
+    row["value_target_mean"] = float(data["value_target"].mean())
+    row["action_std"] = float(models.action_scale.log_std.detach().exp().mean())
+    row["minibatches"] = adam_steps
+    row["adam_steps"] = adam_steps
+    row["epochs"] = epochs_done
+    row["kl_early_stop"] = int(stopped)
+    row["sgd_units"] = batches.count          # trajectories (or chunks) in the batch
+    row["padding_fraction"] = batches.padding_fraction
+    row["gae_s"] = gae_s
+    return row

@@ -1,0 +1,55 @@
+"""What a resumed training must share with its checkpoint, and the check of it.
+
+The budget, collector sizes, learning rates, evaluation and logging may change between a run and
+its resume; the keys of :data:`RESUME_MUST_MATCH` (dotted paths into the composed config, plain)
+may not, nor the networks (``train.model``) or the reward terms.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from srbm.errors import ConfigError
+from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
+
+RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "termination", "reference.library",
+                     "train.ablate_terms")
+
+
+def resume_mismatches(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
+    """``key (checkpoint A, now B)`` for every RESUME_MUST_MATCH key whose values differ."""
+    def get(tree, dotted):
+        for part in dotted.split("."):
+            if not isinstance(tree, dict) or part not in tree:
+                return None
+            tree = tree[part]
+        return tree
+
+    out = []
+    for key in RESUME_MUST_MATCH:
+        a, b = get(saved, key), get(current, key)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            out.append(f"{key}." + ", ".join(sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))))
+        else:
+            out.append(f"{key} (checkpoint {a!r}, now {b!r})")
+    return out
+
+
+def load_resumable(path: str | Path, model_config: dict[str, Any], term_names: list[str],
+                   config: dict[str, Any]) -> tuple[Path, dict[str, Any]]:
+    """``(file, state)`` of the checkpoint at ``path`` (a file or a run directory), once it is
+    known to fit this run: same networks, same reward terms, same RESUME_MUST_MATCH settings."""
+    file = resolve_checkpoint(path)
+    state = load_checkpoint(file)
+    if state["model_config"] != model_config:
+        raise ConfigError(f"train.model differs from the checkpoint's ({file}): {state['model_config']}")
+    if state.get("reward_terms") != term_names:
+        raise ConfigError(f"the reward terms differ from the checkpoint's ({file}): {state.get('reward_terms')}")
+    differ = resume_mismatches(state.get("config") or {}, config)
+    if differ:
+        raise ConfigError(f"resuming {file} needs the run's own settings; these differ: {'; '.join(differ)}. "
+                          "Pass the checkpoint's values, or start a new run")
+    return file, state

@@ -1,0 +1,54 @@
+"""``task=publish``: a trained policy as a small file to commit and hand on.
+
+    python -m srbm task=publish checkpoint=outputs/train/<run> out=policies/run_reference.pt
+
+The file is a training checkpoint without what only training needs (Adam's moments, the RNG
+state, the per-iteration history): the networks, their config, the reward, and the run's whole
+config (so ``task=eval checkpoint=<file>`` takes the policy's action interface from it), plus a
+``published`` record of where it came from. It loads with ``torch.load(weights_only=True)``:
+tensors and plain data only, as every checkpoint here.
+"""
+
+from __future__ import annotations
+
+import datetime
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from srbm.errors import ConfigError
+from srbm.tasks import TASKS
+
+TRAINING_ONLY = ("optimizer", "torch_rng", "metrics")
+
+
+def published_state(state: dict[str, Any], source: str) -> dict[str, Any]:
+    """``state`` without the keys only a resumed training needs, with a ``published`` record."""
+    out = {k: v for k, v in state.items() if k not in TRAINING_ONLY}
+    rows = state.get("metrics") or []
+    last = rows[-1] if rows else {}
+    out["published"] = {
+        "source": source,
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "iteration": state.get("iteration"),
+        "env_steps": state.get("env_steps"),
+        "wall_time_s": state.get("wall_time_s"),
+        "final_mean_episode_length": last.get("mean_episode_length"),
+    }
+    return out
+
+
+@TASKS.register("publish")
+def publish_task(cfg: DictConfig, out_dir: Path) -> dict:
+    from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
+
+    if not cfg.get("checkpoint") or not cfg.get("out"):
+        raise ConfigError("task=publish needs checkpoint=RUN_DIR_OR_FILE and out=FILE.pt")
+    source = resolve_checkpoint(cfg.checkpoint)
+    state = published_state(load_checkpoint(source), str(source))
+    target = save_checkpoint(Path(cfg.out).expanduser(), state)
+    size = target.stat().st_size
+    print(f"srbm: published {source} -> {target} ({size / 1e6:.2f} MB, {state['env_steps']} env steps)")
+    return {"task": "publish", "source": str(source), "out": str(target), "bytes": size,
+            **{k: state["published"][k] for k in ("iteration", "env_steps", "wall_time_s")}}

@@ -1,0 +1,102 @@
+"""The action centre (``env.pd.centre``, :mod:`srbm.env.actions`): a zero action commands the
+nominal standing pose (``standing``) or the reference's retargeted joint angles at the end of
+the step (``reference``), re-read here from the actuators' controls and the stored trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import cassie_xml
+from env_fixtures import compose as env_compose
+from srbm import Library
+from srbm.env import make_env
+from srbm.looped_reference import LoopedReference, ReferenceBatch
+from srbm.rl.evaluate import policy_env_config
+
+
+@pytest.fixture(scope="module")
+def library(reference_library):
+    return Library.load(reference_library)
+
+
+def _env(library, centre: str, num_envs: int = 3):
+    cfg = env_compose("reference", "none", [f"env.pd.centre={centre}", "env.init.mode=reference"])
+    return make_env(cfg.env, cfg.reward, cfg.randomization, library, mjcf=cassie_xml(), num_envs=num_envs, seed=5)
+
+
+def _ctrl_targets(env) -> np.ndarray:
+    """The joint set-points the actuators hold now (ctrl / gear), (N, 10)."""
+    act = env.layout.motor_actuator
+    return np.stack([d.ctrl[act] for d in env.sim.datas]) / env.layout.gear
+
+
+def test_a_zero_action_follows_the_reference_joint_angles(library):
+    env = _env(library, "reference")
+    env.reset()
+    t_end = env.episode_time + env.policy_dt
+    td = env.reset()
+    td["action"] = torch.zeros(env.num_envs, 10)
+    env.step(td)
+    got = _ctrl_targets(env)
+    for i, ref in enumerate(env.references()):
+        expected = ref.at(float(env._t0[i] + t_end[i]))["qpos"][env.layout.motor_qpos]
+        np.testing.assert_allclose(got[i], expected, atol=1e-9)
+    # the reference moves: the commanded pose is not the standing one
+    assert np.abs(got - env.sim.nominal_motor).max() > 0.05
+
+
+def test_an_action_offsets_its_centre_by_the_scale(library):
+    for centre in ("standing", "reference"):
+        env = _env(library, centre)
+        td = env.reset()
+        zero = td.clone()
+        zero["action"] = torch.zeros(env.num_envs, 10)
+        t_end = env.episode_time + env.policy_dt
+        centres = env._action_centre(env, t_end).copy()
+        action = torch.linspace(-0.9, 0.9, 10).repeat(env.num_envs, 1)
+        td["action"] = action
+        env.step(td)
+        np.testing.assert_allclose(_ctrl_targets(env), centres + env.action_scale * action.double().numpy(), atol=1e-6)
+        if centre == "standing":
+            np.testing.assert_allclose(centres, np.broadcast_to(env.sim.nominal_motor, centres.shape))
+
+
+def test_batched_joint_angles_match_each_reference(library):
+    refs = [LoopedReference(library.entry(i)) for i in range(2)]
+    batch = ReferenceBatch(refs)
+    assert batch.has_qpos
+    rng = np.random.default_rng(0)
+    times = rng.uniform(0, 3 * max(r.period for r in refs), 40)
+    which = rng.integers(0, 2, 40)
+    joint = batch.at(times, which)["joint_qpos"]
+    from srbm.env.robot import CassieLayout, build_model
+
+    motor = CassieLayout.from_model(build_model(cassie_xml())).motor_qpos
+    for k in range(40):
+        np.testing.assert_allclose(joint[k, motor], refs[which[k]].at(times[k])["qpos"][motor], atol=1e-9)
+
+
+def test_eval_takes_the_policys_action_interface_from_its_checkpoint():
+    cfg = env_compose("reference", "none", ["env.pd.centre=standing"])
+    state = {"config": {"env": {"pd": {"centre": "reference", "action_scale": [0.1] * 5}}}}
+    env = policy_env_config(cfg.env, state)
+    assert env.pd.centre == "reference" and list(env.pd.action_scale) == [0.1] * 5
+    assert list(env.pd.kp) == list(cfg.env.pd.kp)          # the rest stays the command's
+    assert policy_env_config(cfg.env, {}).pd.centre == "standing"
+
+
+def test_an_unknown_centre_is_named(library):
+    with pytest.raises(Exception, match="action centre"):
+        _env(library, "crouching")
+
+
+def test_a_misspelt_centre_is_a_one_line_config_error(reference_library, tmp_path):
+    from conftest import run_cli
+
+    proc = run_cli("task=train", "env.pd.centre=refrence", f"reference.dir={reference_library}",
+                   f"hydra.run.dir={tmp_path / 'run'}")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "env.pd.centre='refrence'" in lines[0] and "reference" in lines[0]

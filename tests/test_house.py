@@ -1,0 +1,123 @@
+"""The package's import graph, read from the source with ``ast`` (every ``import`` of an
+``srbm`` module, at module level or inside a function): no cycles, and the work rooms
+(``srbm.rl``, ``srbm.env``, ``srbm.to``, ``srbm.viz``) import nothing from the edge
+(``srbm.tasks``, ``srbm.app``)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+from conftest import REPO
+
+PACKAGE = REPO / "srbm"
+WORK_ROOMS = ("srbm.rl", "srbm.env", "srbm.to", "srbm.viz")
+EDGE = ("srbm.tasks", "srbm.app")
+
+
+def modules() -> dict[str, Path]:
+    out = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = list(path.relative_to(REPO).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the srbm modules it imports (``from a.b import c``: ``a.b.c`` if that is a
+    module, else ``a.b``)."""
+    mods = modules()
+
+    def known(name: str) -> str:
+        while name not in mods and "." in name:
+            name = name.rsplit(".", 1)[0]
+        return name
+
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for name, path in mods.items():
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                targets = [known(a.name) for a in node.names if a.name.split(".")[0] == "srbm"]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:       # relative: from the module's own package upwards
+                    base = ".".join(package.split(".")[:len(package.split(".")) - node.level + 1]
+                                    + ([base] if base else []))
+                if base.split(".")[0] != "srbm":
+                    continue
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else known(base) for a in node.names]
+            else:
+                continue
+            graph[name].update(t for t in targets if t != name)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan, iteratively)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    component = []
+                    while True:
+                        top = stack.pop()
+                        on_stack.discard(top)
+                        component.append(top)
+                        if top == node:
+                            break
+                    if len(component) > 1:
+                        found.append(sorted(component))
+            elif child not in index:
+                index[child] = low[child] = len(index)
+                stack.append(child)
+                on_stack.add(child)
+                work.append((child, iter(sorted(graph.get(child, ())))))
+            elif child in on_stack:
+                low[node] = min(low[node], index[child])
+    return found
+
+
+def test_the_graph_reader_sees_imports_and_cycles():
+    graph = import_graph()
+    assert "srbm.rl.trainer" in graph["srbm.tasks.train"]           # a function-level import
+    assert "srbm.errors" in graph["srbm.rl.ablation"]               # a module-level one
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_import_cycles():
+    """A submodule's import of its own package (a registry in ``__init__`` that the package's
+    modules register into) is no cycle: Python has begun importing the package before the
+    submodule runs. Every other loop is."""
+    graph = import_graph()
+    without_parents = {m: {t for t in targets if not m.startswith(t + ".")} for m, targets in graph.items()}
+    assert cycles(without_parents) == []
+
+
+def inside(module: str, rooms: tuple[str, ...]) -> bool:
+    return any(module == r or module.startswith(r + ".") for r in rooms)
+
+
+def test_work_rooms_import_nothing_from_the_edge():
+    upward = {m: sorted(t for t in targets if inside(t, EDGE))
+              for m, targets in import_graph().items() if inside(m, WORK_ROOMS)}
+    assert {m: t for m, t in upward.items() if t} == {}

@@ -1,0 +1,44 @@
+"""``task=publish``: a small policy file that loads without pickle and evaluates like its run."""
+
+from __future__ import annotations
+
+import json
+
+import torch
+
+from conftest import cassie_xml, run_cli
+
+TINY = ["train.frames_per_iteration=256", "train.collector.workers=1", "train.collector.envs_per_worker=2",
+        "train.sgd.seq_len=32", "train.sgd.batch_size=4", "train.sgd.epochs=1", "train.progress=false",
+        "train.eval.every=0", "train.eval.speeds=[1.0]", "train.eval.steps=20", "train.eval.episodes=1",
+        "train.rerun=false", "env.pd.centre=reference"]
+
+
+def test_a_published_policy_is_small_plain_and_evaluates(reference_library, tmp_path):
+    run = tmp_path / "run"
+    common = [f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}"]
+    proc = run_cli("task=train", "train.total_frames=256", *TINY, *common, f"hydra.run.dir={run}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = tmp_path / "policies" / "p.pt"
+    proc = run_cli("task=publish", f"checkpoint={run}", f"out={out}", *common, f"hydra.run.dir={tmp_path / 'pub'}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    full, small = (run / "checkpoint.pt").stat().st_size, out.stat().st_size
+    assert small < 0.5 * full and small < 5e6
+    state = torch.load(out, map_location="cpu", weights_only=True)    # no pickle needed
+    assert not {"optimizer", "torch_rng", "metrics"} & set(state)
+    assert state["published"]["env_steps"] == 256 and state["config"]["env"]["pd"]["centre"] == "reference"
+
+    # evaluated from the command's env (which says standing), it acts around its own centre
+    evals = {}
+    for name, ckpt in (("run", run), ("published", out)):
+        proc = run_cli("task=eval", f"checkpoint={ckpt}", "speed=1.0", *TINY[:-1], "env.pd.centre=standing",
+                       *common, "randomization=none", f"hydra.run.dir={tmp_path / name}")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        evals[name] = json.loads((tmp_path / name / "summary.json").read_text())["results"][0]
+    for key in ("mean_episode_length", "speed_error", "vx_error"):
+        assert evals["run"][key] == evals["published"][key]
+
+
+def test_publish_needs_both_paths(tmp_path):
+    proc = run_cli("task=publish", f"checkpoint={tmp_path}", f"hydra.run.dir={tmp_path / 'pub'}")
+    assert proc.returncode == 2 and "out=FILE.pt" in proc.stderr
