@@ -437,13 +437,30 @@ def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
     curves = (tmp_path / "curves.csv").read_text().splitlines()
     assert curves[0] == "reward,seed,iteration,env_steps,mean_episode_length,mean_return" and len(curves) == 121
     assert (tmp_path / "fig7.png").stat().st_size > 10_000
+    assert out["steps_to_stable"]["reference"] == ref["mean_curve_steps_to_stable"]
+    assert out["sample_efficiency_bound"] == {"kind": "measured", "value": out["sample_efficiency_ratio"]}
+
+    # an arm that never gets there: the ratio is bounded by its budget
+    write_csv(tmp_path / "slow" / "reference_free_seed0" / "metrics.csv",
+              [{"iteration": i + 1, "env_steps": (i + 1) * step, "mean_episode_length": 30.0,
+                "mean_return": 3.0, "wall_time_s": i} for i in range(30)])
+    for seed in (0,):
+        (tmp_path / "slow" / f"reference_seed{seed}").mkdir(parents=True)
+        (tmp_path / "slow" / f"reference_seed{seed}" / "metrics.csv").write_text(
+            (tmp_path / "reference_seed0" / "metrics.csv").read_text())
+    slow = aggregate(tmp_path / "slow", ["reference", "reference_free"], [0], 250, 0.98, 3)
+    assert slow["steps_to_stable"]["reference_free"] is None
+    bound = slow["sample_efficiency_bound"]
+    assert bound["kind"] == "lower" and bound["value"] == pytest.approx(30 * step / slow["steps_to_stable"]["reference"])
+    assert any("more than" in line for line in slow["report"])
 
     kept, plus = forwarded_overrides(["+reward=reference", "train.total_frames=1e6", "seed=3", "task=compare",
                                       "hydra/launcher=joblib", "hydra.run.dir=x", "train.resume=y"])
     assert kept == ["train.total_frames=1e6"] and plus
 
 
-@pytest.mark.parametrize("sweep,jobs", [("ablation_rewards", 14), ("seeds", 5), ("ablation_terminations", 3)])
+@pytest.mark.parametrize("sweep,jobs", [("ablation_rewards", 14), ("seeds", 5), ("ablation_terminations", 3),
+                                        ("ablation_start_states", 6)])
 def test_sweep_configs_compose(sweep, jobs, monkeypatch):
     """Every job of the sweep composes (the sweep's search path is relative to the repo root)."""
     from hydra import compose, initialize_config_dir

@@ -92,6 +92,8 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
     ref, free = result["rewards"].get("reference", {}), result["rewards"].get("reference_free", {})
     a, b = ref.get("mean_curve_steps_to_stable"), free.get("mean_curve_steps_to_stable")
     result["sample_efficiency_ratio"] = (b / a) if (a and b) else None
+    result["steps_to_stable"] = {reward: e.get("mean_curve_steps_to_stable") for reward, e in result["rewards"].items()}
+    result["sample_efficiency_bound"] = _ratio_bound(a, b, ref.get("env_steps"), free.get("env_steps"))
     result["report"] = _report(result)
     from srbm.viz.learning_curves import plot_learning_curves
 
@@ -99,6 +101,18 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
     result["curves"] = str(root / "curves.csv")
     result["figure"] = str(root / "fig7.png")
     return result
+
+
+def _ratio_bound(reference: float | None, free: float | None, reference_budget, free_budget) -> dict[str, Any] | None:
+    """What the runs say about reference_free / reference steps to stable where an arm did not
+    get there: an arm that did not reach it needed more than its budget."""
+    if reference and free:
+        return {"kind": "measured", "value": free / reference}
+    if reference and not free and free_budget:
+        return {"kind": "lower", "value": float(free_budget) / reference}     # ratio > this
+    if free and not reference and reference_budget:
+        return {"kind": "upper", "value": free / float(reference_budget)}     # ratio < this
+    return None
 
 
 def _fmt(steps: float | None) -> str:
@@ -117,7 +131,12 @@ def _report(result: dict[str, Any]) -> list[str]:
                          for s in e.get("wall_time_s", {}))
         if cost:
             lines.append(f"{reward}: wall time {cost}")
-    if result.get("sample_efficiency_ratio"):
-        lines.append(f"reference_free / reference steps to stable: {result['sample_efficiency_ratio']:.2f}x "
+    bound = result.get("sample_efficiency_bound")
+    if bound:
+        word = {"measured": "", "lower": "more than ", "upper": "less than "}[bound["kind"]]
+        lines.append(f"reference_free / reference steps to stable: {word}{bound['value']:.2f}x "
                      f"(paper: ~2.5x, 2.0e7 vs 0.8e7)")
+    elif result["rewards"]:
+        lines.append("reference_free / reference steps to stable: unknown (neither arm reached a stable gait "
+                     "within its budget)")
     return lines

@@ -129,6 +129,8 @@ def compare(cfg: DictConfig, out_dir: Path, overrides: list[str]) -> dict[str, A
     summary = aggregate(root, list(ccfg.rewards), list(ccfg.seeds), int(cfg.env.episode_steps),
                         float(ccfg.stable.fraction), int(ccfg.stable.consecutive))
     summary["budget"] = budget
+    summary["budget_env_steps"] = budget
+    summary["arm_overrides"] = {r: list(v) for r, v in (ccfg.get("arm_overrides") or {}).items()}
     summary["command_overrides"] = overrides
     atomic_write_json(root / "summary.json", summary)
     return summary

@@ -8,6 +8,7 @@ from srbm import checks
 from srbm.config import ALIASES
 from srbm.tasks import ConfigError
 from srbm.to.maneuvers import SEGMENTS
+from srbm.to.backends.cache import cached_problem
 from srbm.to.problem import ManeuverProblem, robot_params
 from srbm.registry import UnknownName
 
@@ -51,8 +52,10 @@ def build_problem(cfg: DictConfig) -> ManeuverProblem:
     checks.check_constraints(constraints)
     robot = robot_params(robot_cfg)
     try:
-        return ManeuverProblem(cfg.maneuver.name, segments_of(cfg.maneuver), int(cfg.maneuver.knots),
-                               robot, constraints, solver,
-                               objective=OmegaConf.to_container(cfg.objective, resolve=True) if cfg.get("objective") else None)
+        # one build per structure and process (srbm.to.backends.cache): a library, a bench or a
+        # multirun over speed/height/... reuses the NLP and its solver objects
+        return cached_problem(cfg.maneuver.name, segments_of(cfg.maneuver), int(cfg.maneuver.knots),
+                              robot, constraints, solver,
+                              objective=OmegaConf.to_container(cfg.objective, resolve=True) if cfg.get("objective") else None)
     except (ValueError, UnknownName) as exc:
         raise ConfigError(str(exc)) from None
