@@ -25,8 +25,8 @@ defaults:
   - _self_
   - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 
-task: solve     # solve | library | rollout | train | eval | compare
-seed: 0
+# task (solve | library | rollout | train | eval | compare | publish), seed and the other top-level keys:
+# their defaults live in the schema srbm/config.py (Config).
 
 hydra:
   job:

@@ -3,7 +3,9 @@
 Each YAML in ``conf/`` extends its schema explicitly (``defaults: [/schema/<group>/...]``), so a
 misspelt key or a wrong type fails while Hydra composes the config, with Hydra's one-line
 message, before anything is built. The schemas of constraint terms and maneuver kinds are the
-very dataclasses the builders take, so schema and builder cannot drift apart.
+very dataclasses the builders take, so schema and builder cannot drift apart. Every default
+lives once, on its dataclass field: a YAML states only what differs from its schema
+(``tests/test_yaml_minimal.py`` fails on a YAML key that restates its default).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ class RobotConfig:
     mass: float = MISSING
     inertia: list[list[float]] = MISSING
     com_height: float = MISSING
-    gravity: float = 9.81
+    gravity: float = 9.81         # m/s^2
     leg_length_max: float = MISSING
     leg_cone_deg: float = MISSING
     mu: float = MISSING
@@ -42,9 +44,17 @@ class RobotConfig:
 
 @dataclass
 class SolverConfig:
-    expand: bool = True
+    expand: bool = True          # SX expansion: ~2.4x faster than MX function evaluation here
     ipopt: dict[str, Any] = field(default_factory=dict)
-    warm_start: dict[str, Any] = field(default_factory=dict)   # extra IPOPT options for warm starts
+    # extra IPOPT options for warm-started solves (library sweeps): keep the start point where it
+    # is; IPOPT's defaults (mu_init 0.1, bound pushes 0.01) push it back into the interior.
+    # Measured on a 0.1 m/s-step running sweep: 3-4 iterations per entry vs ~22 with mu_init 1e-4
+    # and pushes 1e-6.
+    warm_start: dict[str, Any] = field(default_factory=lambda: {
+        "warm_start_init_point": "yes", "mu_init": 1.0e-7,
+        "warm_start_bound_push": 1.0e-9, "warm_start_bound_frac": 1.0e-9,
+        "warm_start_slack_bound_push": 1.0e-9, "warm_start_slack_bound_frac": 1.0e-9,
+        "warm_start_mult_bound_push": 1.0e-9})
     backend: str = "ipopt"       # srbm.to.backends.BACKENDS: ipopt | fatrop (conf/solver/<name>.yaml)
     fatrop: dict[str, Any] = field(default_factory=dict)       # FATROP options (backend=fatrop)
     fatrop_warm_start: dict[str, Any] = field(default_factory=dict)   # extra FATROP options, warm solves
@@ -60,7 +70,7 @@ class OutputConfig:
 @dataclass
 class DurationScheduleConfig:
     """Mode-duration bounds against the swept parameter: a library's stepping-frequency schedule."""
-    modes: list[str] = field(default_factory=lambda: ["stance_left", "stance_right"])
+    modes: list[str] = field(default_factory=lambda: ["stance_left", "stance_right"])   # the run's / turn's single stances
     points: list[list[float]] = MISSING   # rows [value, min, max]: bounds (s) at a value, linear in between
 
 
@@ -101,7 +111,7 @@ class ReferenceConfig:
 
 @dataclass
 class Config:
-    task: str = "solve"
+    task: str = "solve"           # solve | library | rollout | train | eval | compare | publish (srbm.tasks.TASKS)
     seed: int = 0
     speed: Optional[float] = None
     height: Optional[float] = None

@@ -42,3 +42,15 @@ def test_a_published_policy_is_small_plain_and_evaluates(reference_library, tmp_
 def test_publish_needs_both_paths(tmp_path):
     proc = run_cli("task=publish", f"checkpoint={tmp_path}", f"hydra.run.dir={tmp_path / 'pub'}")
     assert proc.returncode == 2 and "out=FILE.pt" in proc.stderr
+
+
+def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch):
+    """RERUN=off (Rerun's own switch): the training runs and says so, and writes no metrics.rrd."""
+    monkeypatch.setenv("RERUN", "off")
+    run = tmp_path / "run"
+    tiny = [t for t in TINY if not t.startswith("train.rerun")]
+    proc = run_cli("task=train", "train.total_frames=256", *tiny, f"robot.mjcf={cassie_xml()}",
+                   f"reference.dir={reference_library}", f"hydra.run.dir={run}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Rerun is switched off" in proc.stderr and not (run / "metrics.rrd").exists()
+    assert (run / "metrics.csv").is_file() and (run / "checkpoint.pt").is_file()

@@ -27,8 +27,7 @@ library:
   #    2017, PLoS ONE 12:e0184273), i.e. 2.60, 2.67, 2.75 steps/s taken at 2.5, 3.0, 3.5 m/s.
   #  Cassie cadence = 2.0 + 1.7 (f_human - 0.41) / (2.75 - 0.41) steps/s; min = 1 / cadence.
   # `max` = min + 0.05 s keeps the bounds loose (§IV-D) without letting the cadence drift.
-  durations:
-    modes: [stance_left, stance_right]
+  durations:   # of the schema's modes, stance_left and stance_right (srbm/config.py, DurationScheduleConfig)
     points:     # [speed m/s, min s, max s]
       - [0.1, 0.500, 0.550]
       - [0.5, 0.408, 0.458]

@@ -5,6 +5,7 @@
 # Measured (35/35 converged): stance 0.6 s (bound) at 0.1-0.2 m/s, then a jump to 0.41 s at
 # 0.3 m/s, falling almost linearly to the 0.2 s bound from 2.7 m/s on (cycle 1.2 -> 0.82 -> 0.40 s).
 # The jump and the bound-riding ends make a poorer reference than run_speeds' schedule.
+# No library.durations (the schema's default, null): the maneuver's wide bounds for every entry.
 defaults:
   - /schema/library@library
   - _self_
@@ -21,4 +22,3 @@ library:
   start: 0.1
   stop: 3.5
   step: 0.1
-  durations: null                    # no schedule: the maneuver's wide bounds for every entry

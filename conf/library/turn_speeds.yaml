@@ -17,8 +17,7 @@ library:
   # objective each stance sits on `min`: a 4-step turn lasts 2.00 s at 0.1 m/s, 1.08 s at 3.5 m/s.
   # The turn's CoM band (Turn.Settings min_height/max_height, ours) keeps every entry feasible
   # for Cassie: without it 30/35 (the ends crouched to 0.33-0.66 m, 3.1-3.5 m/s overloaded the knee).
-  durations:
-    modes: [stance_left, stance_right]
+  durations:   # of the schema's modes, stance_left and stance_right (srbm/config.py, DurationScheduleConfig)
     points:     # [speed m/s, min s, max s]
       - [0.1, 0.500, 0.550]
       - [0.5, 0.408, 0.458]

@@ -3,8 +3,7 @@
 # on its lower duration bound: the timing is then chosen by the duration bounds, i.e. by a
 # library's stepping-frequency schedule (library.durations in conf/library/run_speeds.yaml),
 # as the paper does ("these durations control the stepping frequencies", §IV-D).
+# Its term is the schema's default (srbm/config.py, ObjectiveConfig.term).
 defaults:
   - /schema/objective@_here_
   - _self_
-
-term: force_squared_integral

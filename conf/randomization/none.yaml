@@ -1,8 +1,7 @@
 # @package randomization
-# No dynamics randomization: the nominal model every episode.
+# No dynamics randomization: the nominal model every episode (terms: the schema's default, {}).
 defaults:
   - /schema/randomization/randomization@_here_
   - _self_
 
 name: none
-terms: {}

@@ -1,13 +1,13 @@
 # @package reward
 # Reference-based reward of the paper (§V, eqs. r_q ... r_hip yaw): each term is
 # weight * exp(-...) with the paper's coefficient as its weight; the total is divided by the sum
-# of the weights (2.45). Term functions: srbm/env/rewards.py.
+# of the weights (2.45; normalize, the schema's default, srbm/env/schema.py RewardConfig).
+# Term functions: srbm/env/rewards.py.
 defaults:
   - /schema/reward/reward@_here_
   - _self_
 
 name: reference
-normalize: true
 terms:
   # r_q = 0.05 exp(-d(q, q_ref))                       pelvis vs SRBM orientation
   orientation: {func: orientation, weight: 0.05, params: {scale: 1.0}}

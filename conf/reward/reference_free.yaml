@@ -8,7 +8,6 @@ defaults:
   - _self_
 
 name: reference_free
-normalize: true
 terms:
   foot_force: {func: periodic_foot_force, weight: 0.3,
                params: {offsets: [0.0, 0.5], stance_fraction: 0.5, sigma: 0.02, force_scale: 0.01}}

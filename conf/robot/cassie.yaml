@@ -1,7 +1,8 @@
 # Cassie as a single rigid body (paper §III) plus the limits of the transferability
 # constraints (§IV-C). Mass and inertia: `python -m srbm.cassie_model` reads them off the
 # MuJoCo model (../shared/models/cassie/cassie.xml, the simulator's standing pose); the test
-# tests/test_robot_params.py checks these numbers against that function.
+# tests/test_robot_params.py checks these numbers against that function. Schema (and the one
+# default, gravity 9.81 m/s^2): srbm/config.py, RobotConfig.
 defaults:
   - /schema/robot@_here_
   - _self_
@@ -14,7 +15,6 @@ inertia:                  # kg m^2 about the CoM, pelvis frame, standing pose (c
   - [-0.3871, 0.0, 0.8640]
 # off-sagittal products (|I_xy|, |I_yz| < 1.1e-3) set to 0: the model is left/right symmetric
 com_height: 0.8815        # m, CoM height in the simulator's standing pose
-gravity: 9.81             # m/s^2
 leg_length_max: 0.98      # L_max, m: CoM-to-foot; Cassie reaches 0.98-1.0 m (knee and tarsus at their limits at 1.0: measured by srbm.fullbody), 0.83 standing
 leg_cone_deg: 40.0        # ψ = cos(40°): largest angle of the leg from the body z axis
 mu: 0.6                   # friction coefficient (below the 0.35-1.1 range's middle, conservative)

@@ -1,8 +1,9 @@
+# IPOPT + MUMPS (the default). backend ipopt and expand (SX expansion) are the schema's
+# defaults (srbm/config.py, SolverConfig).
 defaults:
   - /schema/solver@_here_
   - _self_
 
-expand: true          # SX expansion: ~2.4x faster than MX function evaluation here
 ipopt:
   linear_solver: mumps
   tol: 1.0e-6
@@ -12,11 +13,5 @@ ipopt:
   max_iter: 3000
   print_level: 0
   sb: "yes"
-warm_start:           # added for warm-started solves (library sweeps): keep the start point
-  warm_start_init_point: "yes"
-  mu_init: 1.0e-7                 # defaults (0.1, push 0.01) throw the warm start away
-  warm_start_bound_push: 1.0e-9
-  warm_start_bound_frac: 1.0e-9
-  warm_start_slack_bound_push: 1.0e-9
-  warm_start_slack_bound_frac: 1.0e-9
-  warm_start_mult_bound_push: 1.0e-9
+# warm-started solves (library sweeps) add the schema's warm_start options (srbm/config.py,
+# SolverConfig): keep the start point where it is

@@ -8,31 +8,14 @@
 # Warm starts (libraries) keep the monotone update at a tiny mu (the adaptive rule would
 # raise mu and move the start back into the interior).
 defaults:
-  - /schema/solver@_here_
+  - ipopt               # conf/solver/ipopt.yaml; what follows is what differs
   - _self_
 
-backend: ipopt
-expand: true
 ipopt:
-  linear_solver: mumps
   mumps_pivot_order: 2            # AMF (IPOPT's default 7 lets MUMPS choose)
   mu_strategy: adaptive
   adaptive_mu_globalization: never-monotone-mode
   mu_target: 1.0e-7               # end on the central path at mu 1e-7, where a warm start begins:
                                   # run_speeds' 2nd entry 21 -> 3 iterations; costs 2e-7 from ipopt's
-  tol: 1.0e-6
-  constr_viol_tol: 1.0e-9
-  acceptable_tol: 1.0e-5
-  acceptable_constr_viol_tol: 1.0e-8
-  max_iter: 3000
-  print_level: 0
-  sb: "yes"
 warm_start:
   mu_strategy: monotone
-  warm_start_init_point: "yes"
-  mu_init: 1.0e-7
-  warm_start_bound_push: 1.0e-9
-  warm_start_bound_frac: 1.0e-9
-  warm_start_slack_bound_push: 1.0e-9
-  warm_start_slack_bound_frac: 1.0e-9
-  warm_start_mult_bound_push: 1.0e-9

@@ -51,10 +51,14 @@ SETTINGS = ("paper", "fast")
 
 
 def sim_setting(name: str, **overrides) -> dict:
-    """``conf/env/sim/<name>.yaml`` with ``overrides`` (keys of env.sim whose value is not None)."""
+    """``conf/env/sim/<name>.yaml`` on its schema, with ``overrides`` (keys of env.sim whose value
+    is not None)."""
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_container(OmegaConf.load(CONF / "env/sim" / f"{name}.yaml"))
+    from srbm.env.schema import SimConfig
+
+    cfg = OmegaConf.to_container(OmegaConf.merge(OmegaConf.structured(SimConfig),
+                                                 OmegaConf.load(CONF / "env/sim" / f"{name}.yaml")))
     cfg.update({k: v for k, v in overrides.items() if v is not None})
     return cfg
 

@@ -23,12 +23,14 @@ MOTOR_NAMES = ["left-hip-roll", "left-hip-yaw", "left-hip-pitch", "left-knee", "
 # ---------------------------------------------------------------------- env
 @dataclass
 class RatesConfig:
-    policy_hz: float = 40.0      # policy rate; 1 / (sim.timestep * policy_hz) substeps per policy step
+    policy_hz: float = 40.0      # policy rate (paper §V: 40 Hz); 1 / (sim.timestep * policy_hz) substeps
+                                 # per policy step
 
 
 @dataclass
 class SimConfig:
-    """MuJoCo settings (``conf/env/sim/*.yaml``): the PD substeps per policy step follow the timestep."""
+    """MuJoCo settings (``conf/env/sim/*.yaml``): the PD substeps per policy step follow the timestep.
+    The defaults are the paper's setting, cassie.xml's own ``<option>`` (``env/sim=paper``)."""
 
     solver: str = "PGS"          # PGS | CG | Newton (srbm.env.sim.SOLVERS)
     iterations: int = 50         # constraint solver iterations
@@ -36,7 +38,7 @@ class SimConfig:
     timestep: float = 0.0005     # s; 1 / (timestep * rates.policy_hz) must be a whole number
     tolerance: float = 1.0e-8    # the solver stops early below this improvement
     integrator: str = "Euler"    # Euler | implicitfast | implicit | RK4 (srbm.env.sim.INTEGRATORS)
-    max_joint_velocity: float = 1000.0   # rad/s or m/s on any dof -> the simulation diverged
+    max_joint_velocity: float = 1000.0   # |qvel| (rad/s or m/s) on any dof above this: the simulation diverged
 
 
 @dataclass
@@ -53,14 +55,15 @@ class PDConfig:
 class InitConfig:
     mode: str = "reference"          # reference | standing | mixture (srbm.env.start_states)
     reference_fraction: float = 0.5  # mixture: the share of episodes that start on the reference
-    random_phase: bool = True        # start the looped reference at a uniform random phase
+    random_phase: bool = True        # start the looped reference at a uniform random phase (as osudrl/apex)
     velocity_fraction: float = 1.0   # start with this fraction of the reference CoM velocity
     velocity_noise: float = 0.1      # m/s, uniform +- on each pelvis linear velocity component
     angular_velocity_noise: float = 0.1  # rad/s, uniform +- on each body-frame component
     tilt_noise: float = 0.05         # rad, uniform +- roll and pitch added to the reference's q
     yaw_noise: float = 0.05          # rad, uniform +- yaw
     joint_noise: float = 0.05        # rad, uniform +- on each joint in noisy_joints
-    noisy_joints: list[str] = field(default_factory=list)
+    noisy_joints: list[str] = field(default_factory=list)   # conf/env/cassie.yaml: the joints outside
+                                                             # Cassie's closed loops
     ground_clearance: float = 0.0    # m between the lowest foot point and the floor
 
 
@@ -73,8 +76,9 @@ class ObservationConfig:
 
 @dataclass
 class CommandConfig:
-    speed: Optional[float] = None                 # fixed commanded speed; null -> drawn
-    speed_range: Optional[list[float]] = None     # [lo, hi]; null -> provider.speed_range
+    speed: Optional[float] = None                 # fixed commanded speed, m/s; null -> uniform in speed_range
+    speed_range: Optional[list[float]] = None     # [lo, hi]; null -> the reference provider's range
+                                                  # (the library's, provider.speed_range)
 
 
 @dataclass
@@ -83,13 +87,13 @@ class EnvConfig:
     backend: str = "mujoco"      # srbm.env.ENV_BACKENDS: mujoco (CPU, batched in one process)
     rates: RatesConfig = field(default_factory=RatesConfig)
     pd: PDConfig = field(default_factory=PDConfig)
-    episode_steps: int = 250
+    episode_steps: int = 250     # policy steps per episode: 6.25 s at 40 Hz (paper §V)
     sim: SimConfig = field(default_factory=SimConfig)
     init: InitConfig = field(default_factory=InitConfig)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     command: CommandConfig = field(default_factory=CommandConfig)
     # reference clock: width (s) of the box filter that turns the reference's 0/1 contact
-    # schedule into the piecewise-linear clock of the clock reward
+    # schedule into the piecewise-linear clock of the clock reward (the ramp width)
     clock_smoothing: float = 0.05
 
 
@@ -104,7 +108,7 @@ class RewardTermConfig:
 @dataclass
 class RewardConfig:
     name: str = MISSING
-    normalize: bool = True          # divide the weighted sum by the sum of |weights|
+    normalize: bool = True          # divide the weighted sum by the sum of |weights| (2.45 for the paper's reward)
     terms: dict[str, RewardTermConfig] = field(default_factory=dict)
 
 
@@ -126,7 +130,7 @@ class TerminationConfig:
 @dataclass
 class EventTermConfig:
     func: str = MISSING             # name in srbm.env.randomization.EVENT_TERMS
-    mode: str = "reset"             # startup (once per robot) | reset (every episode)
+    mode: str = "reset"             # startup (once per robot) | reset (every episode; the paper's table II)
     params: dict[str, Any] = field(default_factory=dict)
 
 

@@ -15,7 +15,7 @@ Action parametrisation (``train.model.distribution``, :data:`DISTRIBUTIONS`): th
 output is the mean of a diagonal Gaussian over the 10 actions, with a state-independent std
 (``std``; learned from there with ``learn_std: true``, else fixed). ``normal`` (default, as
 osudrl/roadrunner: fixed std 0.13, no squashing): the action is the Gaussian sample, which the
-environment clips to [-1, 1] before mapping it to PD set-points ``q_nominal + action_scale * a``;
+environment clips to [-1, 1] before mapping it to PD set-points ``centre + action_scale * a (env.pd.centre)``;
 the log-probability is the Gaussian's of the unclipped sample. ``tanh_normal``: the sample is
 squashed by tanh into [-1, 1] (TorchRL's ``TanhNormal``; ``std`` is then the pre-tanh std).
 The deterministic action (evaluation) is the mean (``normal``) or its tanh (``tanh_normal``). The critic

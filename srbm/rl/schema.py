@@ -22,24 +22,37 @@ from hydra.core.config_store import ConfigStore
 
 @dataclass
 class NetworkConfig:
-    """One network (actor or critic): ``kind`` in :data:`srbm.rl.models.NETWORKS`."""
+    """One network (actor or critic): ``kind`` in :data:`srbm.rl.models.NETWORKS`. The default is
+    the paper's policy [§V-A]: an LSTM of two layers of 128 units with a linear output (the 10 PD
+    set-points); the critic has the same shape (the paper does not describe the critic)."""
 
-    kind: str = "lstm"              # lstm | mlp
-    hidden_size: int = 128          # lstm: units per recurrent layer
-    num_layers: int = 2             # lstm: stacked recurrent layers
-    cells: list[int] = field(default_factory=list)   # lstm: MLP head after the LSTM; mlp: hidden layers
+    kind: str = "lstm"              # [§V-A] lstm | mlp
+    hidden_size: int = 128          # [§V-A] lstm: units per recurrent layer
+    num_layers: int = 2             # [§V-A] lstm: stacked recurrent layers
+    cells: list[int] = field(default_factory=list)   # lstm: hidden layers of an MLP head after the LSTM
+                                                     # (none: a linear output); mlp: the hidden layers
     activation: str = "tanh"        # tanh | relu | elu (MLP layers)
 
 
 @dataclass
 class ModelConfig:
-    actor: NetworkConfig = field(default_factory=NetworkConfig)
-    critic: NetworkConfig = field(default_factory=NetworkConfig)
-    obs_norm: bool = True           # running mean / std of the observation in front of both networks
+    """Actor, critic and the action distribution.
+
+    Action parametrisation: the actor's linear output is the mean of a diagonal Gaussian over the
+    10 actions; the env clips a sample to [-1, 1] and sets the PD targets
+    ``centre + action_scale * a`` (``env.pd.centre``: standing | reference, srbm/env/actions.py;
+    ``env.pd.action_scale`` rad per unit). As osudrl/roadrunner: a fixed std of 0.13, no squashing.
+    """
+
+    actor: NetworkConfig = field(default_factory=NetworkConfig)    # [§V-A]
+    critic: NetworkConfig = field(default_factory=NetworkConfig)   # the actor's shape (ours)
+    obs_norm: bool = True           # running mean / std of the observation, shared by both networks
     obs_norm_clip: float = 10.0     # normalised observations are clipped to +- this
-    distribution: str = "normal"    # normal (clipped by the env) | tanh_normal (srbm.rl.models.DISTRIBUTIONS)
-    std: float = 0.13               # action std, state independent (its initial value if learned)
-    learn_std: bool = False         # learn the std (from `std`) or keep it fixed
+    distribution: str = "normal"    # normal (clipped by the env) | tanh_normal (squashed into [-1, 1];
+                                    # std is then pre-tanh) (srbm.rl.models.DISTRIBUTIONS)
+    std: float = 0.13               # state-independent action std (roadrunner); its initial value if learned
+    learn_std: bool = False         # true: learned from `std` (the earlier default here: tanh_normal,
+                                    # std 0.3, learned)
     min_std: float = 1.0e-3
 
 
@@ -48,32 +61,38 @@ class LossConfig:
     """:data:`srbm.rl.loss.LOSSES` arguments (``clip_ppo``: TorchRL ``ClipPPOLoss`` + ``GAE``)."""
 
     kind: str = "clip_ppo"
-    gamma: float = 0.95
-    lmbda: float = 0.95
-    clip_epsilon: float = 0.2
+    gamma: float = 0.95             # [table I] discount ("Adam discount")
+    lmbda: float = 0.95             # GAE lambda (not in the paper)
+    clip_epsilon: float = 0.2       # PPO ratio clip; see optim.max_grad_norm for table I's 0.05
     entropy_coeff: float = 0.0
     critic_coeff: float = 1.0
     loss_critic_type: str = "l2"
-    normalize_advantage: bool = True
+    normalize_advantage: bool = True   # per minibatch
 
 
 @dataclass
 class OptimConfig:
     """:func:`srbm.rl.loss.make_optimizer` arguments: one Adam, a parameter group per network."""
 
-    actor_lr: float = 3.0e-4
-    critic_lr: float = 3.0e-4
-    eps: float = 1.0e-6
-    max_grad_norm: Optional[float] = 0.05   # gradient-norm clip, per network; null: none
+    actor_lr: float = 3.0e-4        # [table I]
+    critic_lr: float = 3.0e-4       # [table I]
+    eps: float = 1.0e-6             # [table I] Adam epsilon
+    # [table I] "gradient update clipping", read as a gradient-norm clip per network; null: none.
+    # The other reading, a PPO ratio clip of 0.05: loss.clip_epsilon=0.05 optim.max_grad_norm=null
+    max_grad_norm: Optional[float] = 0.05
 
 
 @dataclass
 class SGDConfig:
-    epochs: int = 5
-    minibatch: str = "trajectories"  # trajectories | chunks (srbm.rl.minibatch.MINIBATCHES)
-    batch_size: int = 64            # trajectories (or chunks) per minibatch
-    seq_len: int = 64               # chunks: steps per chunk; both: steps per robot are a multiple of it
-    target_kl: Optional[float] = None   # stop the epochs once an epoch's mean approximate KL exceeds this
+    """The minibatch passes of each iteration (srbm/rl/minibatch.py)."""
+
+    epochs: int = 5                 # [table I]
+    # trajectories: whole trajectories, padded and masked, each LSTM state from its trajectory's
+    # start (osudrl/apex rl/algos/ppo.py) | chunks: seq_len-step pieces (srbm.rl.minibatch.MINIBATCHES)
+    minibatch: str = "trajectories"
+    batch_size: int = 64            # [table I] minibatch size: 64 trajectories (or chunks)
+    seq_len: int = 64               # chunks: steps per piece; both: the steps per robot are a multiple of it
+    target_kl: Optional[float] = None   # e.g. 0.02: stop the epochs once an epoch's mean approximate KL exceeds it
     threads: int = 1                # torch threads for the update (the collector's workers wait meanwhile)
 
 
@@ -81,18 +100,21 @@ class SGDConfig:
 class CollectorConfig:
     """:data:`srbm.rl.collector.COLLECTORS` arguments."""
 
-    kind: str = "multi_sync"        # multi_sync (worker processes) | single (in this process)
-    workers: int = 2                # worker processes (multi_sync)
-    envs_per_worker: int = 16       # robots simulated in one batched env per process
+    kind: str = "multi_sync"        # multi_sync: worker processes | single: in this process
+    workers: int = 2                # worker processes (multi_sync), one per core
+    envs_per_worker: int = 16       # robots batched in one env per process (one policy call per step)
 
 
 @dataclass
 class EvalConfig:
-    every: int = 10                 # evaluation rollout (Rerun recording) every N iterations; 0: only at the end
-    speeds: list[float] = field(default_factory=lambda: [1.0, 2.0, 3.0])   # task=eval without `speed=`
+    every: int = 10                 # evaluation rollout (recorded) every N iterations; 0: only at the end; -1: never
+    speeds: list[float] = field(default_factory=lambda: [1.0, 2.0, 3.0])   # task=eval without `speed=`;
+                                                                           # training evaluates the middle one
     steps: int = 250                # policy steps per rollout / episode
-    episodes: int = 10              # randomized episodes per speed (training start states + randomization)
-    randomize: bool = False         # apply the `randomization` group to the recorded rollout
+    # randomized episodes per speed (training start states, the `randomization` group,
+    # deterministic actions): summary.json results[i] are their statistics
+    episodes: int = 10
+    randomize: bool = False         # the recorded deterministic rollout (phase 0): randomization on?
     side_offset: float = 1.0        # m: the reference is drawn this far to the robot's left
     record: bool = True             # write Rerun recordings
 
@@ -101,13 +123,13 @@ class EvalConfig:
 class StableConfig:
     """When is a gait "stable" (paper fig. 7: the mean episode length at the maximum)."""
 
-    fraction: float = 0.98          # mean episode length >= fraction * episode_steps ...
+    fraction: float = 0.98          # mean episode length >= fraction * episode_steps (250) ...
     consecutive: int = 3            # ... for this many iterations in a row
 
 
 @dataclass
 class CompareConfig:
-    """``task=compare``: reference-based vs reference-free, same seeds and budget."""
+    """``task=compare`` (paper fig. 7): reference-based vs reference-free, same seeds and budget."""
 
     rewards: list[str] = field(default_factory=lambda: ["reference", "reference_free"])
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
@@ -118,17 +140,22 @@ class CompareConfig:
 
 @dataclass
 class TrainConfig:
+    """PPO with an LSTM policy (paper §V-B, table I). Paper values are marked [table I] / [§V-A]
+    on their fields; the rest are ours. The loop: srbm/rl/trainer.py."""
+
     name: str = "ppo"
-    total_frames: int = 30_000_000          # environment steps of the whole run (the budget)
-    frames_per_iteration: int = 50_000      # paper table I "sample size"; rounded up to whole sequences
+    total_frames: int = 30_000_000          # the run's budget in environment steps (fig. 7 spans ~2.5e7)
+    frames_per_iteration: int = 50_000      # [table I] "sample size"; rounded up to whole sequences
+                                            # (51 200 with 2 x 16 robots)
     model: ModelConfig = field(default_factory=ModelConfig)
-    loss: LossConfig = field(default_factory=LossConfig)
-    optim: OptimConfig = field(default_factory=OptimConfig)
+    loss: LossConfig = field(default_factory=LossConfig)        # ClipPPOLoss + GAE
+    optim: OptimConfig = field(default_factory=OptimConfig)     # one Adam, a parameter group per network
     sgd: SGDConfig = field(default_factory=SGDConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
-    checkpoint_every: int = 5               # iterations (and always at the end / on Ctrl-C)
-    resume: Optional[str] = None            # checkpoint file or run directory to continue
+    checkpoint_every: int = 5               # iterations; also at the end and on Ctrl-C
+    resume: Optional[str] = None            # a checkpoint.pt or a run directory to continue from
     ablate_terms: list[str] = field(default_factory=list)   # reward terms whose weight is set to 0
+                                                            # (sweeps/ablation_rewards.yaml)
     progress: bool = True                   # progress bar with ETA (stderr)
     rerun: bool = True                      # per-iteration scalars to metrics.rrd
     eval: EvalConfig = field(default_factory=EvalConfig)

@@ -17,15 +17,9 @@ import numpy as np
 from srbm.to.constraints import build_terms
 from srbm.to.maneuvers import CompiledManeuver, Frame, ModeGuess, compile_maneuver
 from srbm.to.transcription import STATE_SIZE, RobotParams, Transcription
+from srbm.config import SolverConfig
 from srbm.trajectory import Trajectory
 
-# IPOPT options that keep a warm start where it is (the defaults, mu_init 0.1 and
-# bound_push 0.01, push it back into the interior). Measured on a 0.1 m/s-step running sweep:
-# 3-4 iterations per entry here vs ~22 with mu_init 1e-4 / pushes 1e-6.
-WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-7,
-                      "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
-                      "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
-                      "warm_start_mult_bound_push": 1e-9}
 
 
 @dataclass
@@ -122,7 +116,8 @@ class ManeuverProblem:
         if warm not in self._solvers:
             opts = dict(self.solver_cfg.get("ipopt", {}))
             if warm:
-                opts.update(self.solver_cfg.get("warm_start") or WARM_START_OPTIONS)
+                # a solver config without warm-start options: the schema's (srbm.config.SolverConfig)
+                opts.update(self.solver_cfg.get("warm_start") or SolverConfig().warm_start)
             self._solvers[warm] = ca.nlpsol(
                 "srbm", "ipopt", self._nlp,
                 {"expand": bool(self.solver_cfg.get("expand", True)), "print_time": False,

@@ -8,6 +8,8 @@ Entities ``train/<group>/<name>`` on the timelines ``iteration`` and ``env_steps
 from __future__ import annotations
 
 import math
+import os
+import sys
 import uuid
 from pathlib import Path
 from typing import Any
@@ -55,12 +57,19 @@ class MetricsRecording:
 
     def __init__(self, path: str | Path, recording_id: str | None = None, title: str | None = None) -> None:
         self.rec = rr.RecordingStream("srbm", recording_id=recording_id or f"train-{uuid.uuid4()}")
+        self.enabled = bool(self.rec.is_enabled())
+        if not self.enabled:   # RERUN=off, Rerun's documented switch: respect it, say so once
+            print(f"srbm: Rerun is switched off (RERUN={os.environ.get('RERUN', '')}); {Path(path).name} "
+                  "not written", file=sys.stderr)
+            return
         self.rec.save(Path(path))
         self.rec.send_blueprint(metrics_blueprint(), make_active=True, make_default=True)
         if title:
             self.rec.send_recording_name(title)
 
     def log(self, row: dict[str, Any], flush: bool = True) -> None:
+        if not self.enabled:
+            return
         self.rec.set_time("iteration", sequence=int(row["iteration"]))
         self.rec.set_time("env_steps", sequence=int(row["env_steps"]))
         for key, value in row.items():
@@ -73,5 +82,7 @@ class MetricsRecording:
             self.rec.flush()
 
     def close(self) -> None:
+        if not self.enabled:
+            return
         self.rec.flush()
         self.rec.disconnect()

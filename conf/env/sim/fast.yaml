@@ -4,10 +4,7 @@
 # after 0.5 s (python -m srbm.bench.sim_fidelity). PGS and Newton give the same trajectories
 # at one timestep (MuJoCo's soft constraints have one solution); Newton is the faster.
 # Judge a policy on the paper's setting with env/sim=paper at task=eval.
+# The rest (50 iterations and line-search iterations, tolerance, Euler, divergence threshold)
+# are the schema's defaults (srbm/env/schema.py, SimConfig).
 solver: Newton
-iterations: 50
-ls_iterations: 50
 timestep: 0.00125
-tolerance: 1.0e-8
-integrator: Euler
-max_joint_velocity: 1000.0   # |qvel| above this counts as a diverged simulation
