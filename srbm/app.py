@@ -21,7 +21,7 @@ from srbm.errors import ConfigError, NotConverged, SrbmError
 from srbm.registry import UnknownName
 from srbm.tasks import TASKS, load_tasks
 
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+from srbm.config import CONFIG_DIR  # noqa: E402  (conf/ beside the package)
 
 register_configs()
 

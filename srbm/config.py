@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -236,3 +237,22 @@ def _register_optional_schemas(cs: ConfigStore) -> None:
                 continue
             raise
         getattr(mod, function)(cs)
+
+
+CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+def compose(overrides=(), config_name: str | None = "config"):
+    """The app's config composed as the CLI composes it (Hydra's compose API over ``conf/``, the
+    schemas registered): the one helper that benchmarks, tests and notebooks use.
+    ``config_name=None`` composes only the groups the overrides add (``+env=cassie``, ...)."""
+    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+            return hydra_compose(config_name=config_name, overrides=list(overrides))
+    finally:
+        GlobalHydra.instance().clear()

@@ -22,21 +22,10 @@ def cassie_mjcf() -> Path:
 
 @pytest.fixture(scope="session")
 def compose():
-    """Compose the app's config with overrides, like the CLI (Hydra's compose API)."""
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    """Compose the app's config with overrides, like the CLI (``srbm.config.compose``)."""
+    from srbm.config import compose as compose_config
 
-    from srbm.config import register_configs
-
-    register_configs()
-
-    def _compose(*overrides: str):
-        GlobalHydra.instance().clear()
-        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-            return hydra_compose(config_name="config", overrides=list(overrides))
-
-    yield _compose
-    GlobalHydra.instance().clear()
+    yield lambda *overrides: compose_config(overrides)
 
 
 def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):

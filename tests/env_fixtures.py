@@ -17,20 +17,8 @@ def cassie_mjcf() -> Path:
 
 
 def compose(reward: str = "reference", randomization: str = "none", overrides=()):
-    """env / reward / randomization configs composed by Hydra from conf/ (schemas registered)."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.config_store import ConfigStore
-    from hydra.core.global_hydra import GlobalHydra
+    """env / reward / randomization configs composed by Hydra from conf/ (``srbm.config.compose``)."""
+    from srbm.config import compose as compose_config
 
-    from srbm.env.schema import register_env_schemas
-
-    register_env_schemas(ConfigStore.instance())
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-            cfg = hydra_compose(config_name=None, overrides=[
-                "+env=cassie", f"+reward={reward}", f"+randomization={randomization}", *overrides])
-    finally:
-        GlobalHydra.instance().clear()
-    return cfg
+    return compose_config(["+env=cassie", f"+reward={reward}", f"+randomization={randomization}", *overrides],
+                          config_name=None)

@@ -50,14 +50,9 @@ COST_RTOL, CHECK_TOL, LIBRARY_SOLVE_S = 1e-4, 1e-6, {"run_speeds": 0.5}
 
 
 def compose(overrides):
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    from srbm.config import compose as compose_config
 
-    from srbm.app import CONFIG_DIR
-
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return hydra_compose(config_name="config", overrides=list(overrides))
+    return compose_config(overrides)
 
 
 def build_case(overrides, backend: str) -> dict:
