@@ -8,6 +8,7 @@ of the same NLP) and warm starts, which is what libraries do.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -68,13 +69,11 @@ def scheduled_durations(schedule: dict, value: float) -> dict[str, tuple[float, 
 
 
 def robot_params(robot_cfg) -> RobotParams:
+    """The solver's view of ``robot`` (conf/robot, schema ``srbm.config.RobotConfig``): every field
+    of :class:`RobotParams` taken from it by name, numbers as floats, the inertia as 3x3."""
     r = dict(robot_cfg)
-    return RobotParams(
-        mass=float(r["mass"]), inertia=np.asarray(r["inertia"], float).reshape(3, 3),
-        gravity=float(r["gravity"]), leg_length_max=float(r["leg_length_max"]),
-        leg_cone_deg=float(r["leg_cone_deg"]), mu=float(r["mu"]), force_max=float(r["force_max"]),
-        yank_max=float(r["yank_max"]), omega_max=float(r["omega_max"]),
-        delta_min=float(r["delta_min"]), com_height=float(r["com_height"]))
+    values = {f.name: float(r[f.name]) for f in dataclasses.fields(RobotParams) if f.name != "inertia"}
+    return RobotParams(inertia=np.asarray(r["inertia"], float).reshape(3, 3), **values)
 
 
 class ManeuverProblem:
