@@ -100,3 +100,19 @@ def test_a_misspelt_centre_is_a_one_line_config_error(reference_library, tmp_pat
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and "env.pd.centre='refrence'" in lines[0] and "reference" in lines[0]
+
+
+def test_a_reference_centre_needs_full_body_states(tmp_path):
+    """A library solved without retargeting cannot centre actions on joint angles: one line, exit 2."""
+    from conftest import run_cli
+
+    lib = tmp_path / "lib"
+    proc = run_cli("library=run_speeds", "library.values=[1.0,1.2]", "fullbody.enabled=false",
+                   "output.recording=false", "output.plots=false", f"library.dir={lib}",
+                   f"hydra.run.dir={tmp_path / 'job'}")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    proc = run_cli("task=train", "env.init.mode=standing", "env.pd.centre=reference", f"reference.dir={lib}",
+                   f"hydra.run.dir={tmp_path / 'run'}")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "env.pd.centre=reference" in lines[0] and "full-body" in lines[0]
