@@ -7,14 +7,12 @@ different periods stay continuous at the loop boundary.
 
 import json
 import math
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
-import yaml
 
-from conftest import REPO, run_cli
+from conftest import run_cli
 from srbm import Library
 from srbm.to.problem import ManeuverProblem, scheduled_durations
 from srbm.to.verify import failures
@@ -25,7 +23,12 @@ SMALL = ["library=run_speeds", f"library.values=[{','.join(map(str, VALUES))}]",
 
 
 def _schedule() -> dict:
-    return yaml.safe_load((REPO / "conf" / "library" / "run_speeds.yaml").read_text())["library"]["durations"]
+    """run_speeds' duration schedule as the CLI composes it (YAML on its schema)."""
+    from omegaconf import OmegaConf
+
+    from srbm.config import compose
+
+    return OmegaConf.to_container(compose(["library=run_speeds"]).library.durations, resolve=True)
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +65,9 @@ def test_default_schedule_spans_the_papers_cycles_monotonically():
 def _problem(term: str, knots: int = 5) -> ManeuverProblem:
     from srbm.to.problem import robot_params
 
-    robot = robot_params(yaml.safe_load((REPO / "conf" / "robot" / "cassie.yaml").read_text()))
+    from srbm.config import compose
+
+    robot = robot_params(compose([]).robot)
     return ManeuverProblem("run", [{"kind": "run"}], knots, robot, {}, objective={"term": term})
 
 

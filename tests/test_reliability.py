@@ -15,14 +15,13 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from conftest import REPO, cassie_xml, run_cli
+from conftest import REPO, cassie_xml
 from srbm import Library, Trajectory
 from srbm.app import execute, non_finite
 from srbm.errors import FileProblem

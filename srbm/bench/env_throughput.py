@@ -64,18 +64,15 @@ def sim_setting(name: str, **overrides) -> dict:
 
 
 def _configs(reward: str, sim: dict):
+    """The env and reward groups as the CLI composes them (schemas included), the bench's
+    overrides and ``sim`` on top; no randomization."""
     from omegaconf import OmegaConf
 
-    env_cfg = OmegaConf.merge(_load(CONF / "env/cassie.yaml"), BENCH_OVERRIDES, {"sim": sim})
-    return env_cfg, _load(CONF / f"reward/{reward}.yaml"), OmegaConf.create({"name": "none", "terms": {}})
+    from srbm.config import compose
 
-
-def _load(path):
-    from omegaconf import OmegaConf
-
-    cfg = OmegaConf.load(path)
-    cfg.pop("defaults", None)
-    return cfg
+    cfg = compose(["+env=cassie", f"+reward={reward}"], config_name=None)
+    env_cfg = OmegaConf.merge(cfg.env, BENCH_OVERRIDES, {"sim": sim})
+    return env_cfg, cfg.reward, OmegaConf.create({"name": "none", "terms": {}})
 
 
 def make_bench_env(num_envs: int, mjcf: str | None, reward: str, sim: dict | None = None, seed: int = 0):

@@ -22,7 +22,7 @@ def library_problem(overrides: list[str]):
     """``(cfg, problem, param, values, durations)`` of a library config (solver objects built)."""
     from omegaconf import OmegaConf
 
-    from srbm.bench.solve import compose
+    from srbm.config import compose
     from srbm.config import register_configs
     from srbm.tasks.library import sweep_values
     from srbm.tasks.maneuver_config import build_problem

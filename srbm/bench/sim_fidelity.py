@@ -23,12 +23,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from srbm.bench.env_throughput import BENCH_TERMINATION, _load, sim_setting
+from srbm.bench.env_throughput import BENCH_TERMINATION, sim_setting
 from srbm import rotations as quat
 from srbm.env.synthetic import SyntheticProvider
 from srbm.io import atomic_write_json
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
 def _env(sim: dict, seed: int, mjcf, speed: float):
@@ -36,8 +35,11 @@ def _env(sim: dict, seed: int, mjcf, speed: float):
 
     from srbm.env import make_env
 
-    env_cfg = OmegaConf.merge(_load(CONF / "env/cassie.yaml"), {"sim": sim, "command": {"speed": float(speed)}})
-    return make_env(env_cfg, _load(CONF / "reward/reference.yaml"), OmegaConf.create({"name": "none", "terms": {}}),
+    from srbm.config import compose
+
+    cfg = compose(["+env=cassie", "+reward=reference"], config_name=None)   # as the CLI composes them
+    env_cfg = OmegaConf.merge(cfg.env, {"sim": sim, "command": {"speed": float(speed)}})
+    return make_env(env_cfg, cfg.reward, OmegaConf.create({"name": "none", "terms": {}}),
                     SyntheticProvider(), mjcf=mjcf, num_envs=1, seed=seed, termination_cfg=BENCH_TERMINATION)
 
 

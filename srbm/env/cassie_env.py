@@ -57,7 +57,6 @@ from tensordict import TensorDict
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from srbm import rotations as quat
 from srbm.env.actions import ACTION_CENTRES
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES

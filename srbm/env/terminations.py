@@ -103,7 +103,10 @@ def default_config(name: str = DEFAULT) -> dict[str, Any]:
 
     from omegaconf import OmegaConf
 
+    from srbm.env.schema import TerminationConfig
+
     path = Path(__file__).resolve().parents[2] / "conf" / "termination" / f"{name}.yaml"
     cfg = OmegaConf.load(path)
     cfg.pop("defaults", None)
-    return OmegaConf.to_container(cfg, resolve=True)
+    # on its schema, as Hydra composes it (a YAML states only what differs from the schema)
+    return OmegaConf.to_container(OmegaConf.merge(OmegaConf.structured(TerminationConfig), cfg), resolve=True)
