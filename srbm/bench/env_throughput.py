@@ -51,14 +51,13 @@ SETTINGS = ("paper", "fast")
 
 
 def sim_setting(name: str, **overrides) -> dict:
-    """``conf/env/sim/<name>.yaml`` on its schema, with ``overrides`` (keys of env.sim whose value
+    """``env/sim=<name>`` as the CLI composes it, with ``overrides`` (keys of env.sim whose value
     is not None)."""
     from omegaconf import OmegaConf
 
-    from srbm.env.schema import SimConfig
+    from srbm.config import compose
 
-    cfg = OmegaConf.to_container(OmegaConf.merge(OmegaConf.structured(SimConfig),
-                                                 OmegaConf.load(CONF / "env/sim" / f"{name}.yaml")))
+    cfg = OmegaConf.to_container(compose(["+env=cassie", f"env/sim={name}"], config_name=None).env.sim)
     cfg.update({k: v for k, v in overrides.items() if v is not None})
     return cfg
 

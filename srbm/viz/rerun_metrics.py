@@ -8,14 +8,14 @@ Entities ``train/<group>/<name>`` on the timelines ``iteration`` and ``env_steps
 from __future__ import annotations
 
 import math
-import os
-import sys
 import uuid
 from pathlib import Path
 from typing import Any
 
 import rerun as rr
 import rerun.blueprint as rrb
+
+from srbm.viz.rerun_trajectory import switched_off
 
 GROUPS = (("reward_", "reward_terms"), ("loss_", "loss"), ("eval_", "eval"), ("terminated_", "termination"),
           ("grad_norm_", "optim"), ("lr_", "optim"))
@@ -57,10 +57,8 @@ class MetricsRecording:
 
     def __init__(self, path: str | Path, recording_id: str | None = None, title: str | None = None) -> None:
         self.rec = rr.RecordingStream("srbm", recording_id=recording_id or f"train-{uuid.uuid4()}")
-        self.enabled = bool(self.rec.is_enabled())
-        if not self.enabled:   # RERUN=off, Rerun's documented switch: respect it, say so once
-            print(f"srbm: Rerun is switched off (RERUN={os.environ.get('RERUN', '')}); {Path(path).name} "
-                  "not written", file=sys.stderr)
+        self.enabled = not switched_off(self.rec, Path(path).name)
+        if not self.enabled:
             return
         self.rec.save(Path(path))
         self.rec.send_blueprint(metrics_blueprint(), make_active=True, make_default=True)

@@ -479,6 +479,15 @@ def record_library(trajectories: Sequence[Trajectory], labels: Sequence[str],
                    recording_id, application_id, title)
 
 
+def switched_off(rec: rr.RecordingStream, name: str) -> bool:
+    """Whether Rerun is switched off for ``rec`` (``RERUN=off``, Rerun's documented switch); says
+    so once, naming the file that is not written."""
+    if rec.is_enabled():
+        return False
+    print(f"srbm: Rerun is switched off (RERUN={os.environ.get('RERUN', '')}); {name} not written", file=sys.stderr)
+    return True
+
+
 def write_recording(path, log, blueprint, recording_id=None, application_id="srbm", title=None) -> Path | None:
     """A new recording at ``path``: ``log(rec)`` fills it, ``blueprint`` lays the viewer out.
 
@@ -488,9 +497,7 @@ def write_recording(path, log, blueprint, recording_id=None, application_id="srb
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:8]}.partial.rrd")
     rec = rr.RecordingStream(application_id, recording_id=recording_id or str(uuid.uuid4()))
-    if not rec.is_enabled():  # RERUN=off, Rerun's documented switch: respect it, say so once
-        print(f"srbm: Rerun is switched off (RERUN={os.environ.get('RERUN', '')}); {path.name} not written",
-              file=sys.stderr)
+    if switched_off(rec, path.name):
         return None
     try:
         rec.save(tmp)
