@@ -116,3 +116,59 @@ def test_a_reference_centre_needs_full_body_states(tmp_path):
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and "env.pd.centre=reference" in lines[0] and "full-body" in lines[0]
+
+
+def _static_torques(env, ref, t: float) -> np.ndarray:
+    """The motor torques (MOTOR_NAMES order) that hold ``ref``'s GRFs at time ``t``, solved here
+    from the statics directly (not from the environment's phase table)."""
+    from srbm.env.schema import MOTOR_NAMES
+    from srbm.fullbody.model import Kinematics
+    from srbm.fullbody.statics import Statics
+
+    statics = Statics(Kinematics(env.sim.base))
+    r = ref.at(t)
+    tau, residual = statics.torques(r["qpos"], r["foot_force"], np.asarray(r["contact"], bool))
+    assert residual < 1e-6
+    order = [statics.kin.motor_names.index(n) for n in MOTOR_NAMES]
+    return tau[order]
+
+
+def test_the_feedforward_centre_adds_the_static_support_torques_over_kp(library):
+    """At a grid phase the set-point is the reference joint angles plus tau_static / kp exactly;
+    between grid phases within 2 % of the stance knee's offset; in a stance the knee's offset is
+    large (the support torque a plain reference centre leaves to the servo's sag)."""
+    from srbm.env.actions import FEEDFORWARD_GRID
+
+    env = _env(library, "reference_feedforward", num_envs=1)
+    env.reset()
+    ref = env.references()[0]
+    knee = 3                                                     # left knee in MOTOR_NAMES
+    worst = 0.0
+    for g in (3, 10, 40, 41):                                    # grid phases, both feet's stances
+        t = g * ref.period / FEEDFORWARD_GRID
+        env._t0[:] = 0.0
+        centre = env._action_centre(env, np.array([t]))[0]
+        joints = ref.at(t)["qpos"][env.layout.motor_qpos]
+        expected = joints + _static_torques(env, ref, t) / env.pd_kp
+        np.testing.assert_allclose(centre, expected, atol=1e-9)
+        worst = max(worst, abs(centre[knee] - joints[knee]), abs(centre[knee + 5] - joints[knee + 5]))
+    assert worst > 0.3            # rad: tens of N m at kp 96
+    t = 10.5 * ref.period / FEEDFORWARD_GRID
+    centre = env._action_centre(env, np.array([t]))[0]
+    exact = ref.at(t)["qpos"][env.layout.motor_qpos] + _static_torques(env, ref, t) / env.pd_kp
+    assert abs(centre[knee] - exact[knee]) < 0.02 * max(abs(exact[knee] - ref.at(t)["qpos"][env.layout.motor_qpos][knee]), 0.1)
+
+
+def test_the_feedforward_centre_holds_the_robot_up(library):
+    """Zero actions from reference starts: with the plain reference centre the stance leg sags
+    (its pelvis drops); with the feed-forward it carries the body, the pelvis stays higher."""
+    heights = {}
+    for centre in ("reference", "reference_feedforward"):
+        env = _env(library, centre, num_envs=4)
+        td = env.reset()
+        for _ in range(8):
+            td["action"] = torch.zeros(env.num_envs, 10)
+            td = env.step(td)["next"]
+        heights[centre] = env.last_state.pelvis_pos[:, 2].mean()
+        env.close()
+    assert heights["reference_feedforward"] > heights["reference"] + 0.03, heights

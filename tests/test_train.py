@@ -460,7 +460,7 @@ def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
 
 
 @pytest.mark.parametrize("sweep,jobs", [("ablation_rewards", 14), ("seeds", 5), ("ablation_terminations", 3),
-                                        ("ablation_start_states", 6)])
+                                        ("ablation_start_states", 9)])
 def test_sweep_configs_compose(sweep, jobs, monkeypatch):
     """Every job of the sweep composes (the sweep's search path is relative to the repo root)."""
     from hydra import compose, initialize_config_dir

@@ -9,5 +9,6 @@ defaults:
 
 compare:                        # task=compare: paper fig. 7
   arm_overrides:                # what else an arm changes: the reference arm's actions are offsets
-    reference: [env.pd.centre=reference]      # from its reference's joint angles (apex's ref_pos +
-    reference_free: []                        # action); the baseline has no reference to offset from
+    reference: [env.pd.centre=reference_feedforward]   # from its reference's joint angles (apex's
+    reference_free: []        # ref_pos + action) plus the reference's static support torques over kp
+                              # (srbm/env/actions.py); the baseline has no reference to offset from

@@ -57,12 +57,12 @@ from tensordict import TensorDict
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from srbm.env.actions import ACTION_CENTRES
+from srbm.env.actions import ACTION_CENTRES, FeedforwardTorques
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import CassieLayout, build_model
-from srbm.env.schema import EnvConfig
+from srbm.env.schema import MOTOR_NAMES, EnvConfig
 from srbm.env.sim import BatchedCassie, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
@@ -133,8 +133,9 @@ class CassieEnv(EnvBase):
                       tolerance=float(simc.tolerance), integrator=str(simc.integrator))
         self.dt_sim = model.opt.timestep
         self.layout = CassieLayout.from_model(model)
+        self.pd_kp = _per_motor(cfg.pd.kp, "kp")
         self.sim = BatchedCassie(
-            model, self.layout, self.num_envs, kp=_per_motor(cfg.pd.kp, "kp"),
+            model, self.layout, self.num_envs, kp=self.pd_kp,
             kd=_per_motor(cfg.pd.kd, "kd"), substeps=int(round(substeps)),
             foot_point=list(cfg.observation.foot_point),
             max_joint_velocity=float(simc.max_joint_velocity))
@@ -143,6 +144,8 @@ class CassieEnv(EnvBase):
         centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
         self.action_centre_name = centre
         self._action_centre = ACTION_CENTRES.get(centre)
+        # the reference's static support torques, for env.pd.centre=reference_feedforward
+        self.feedforward = FeedforwardTorques(model, MOTOR_NAMES) if centre == "reference_feedforward" else None
         self.policy_dt = 1.0 / float(cfg.rates.policy_hz)
         # reward, termination and randomization configs: plain declared terms, built (and their
         # params checked against their functions) by the term managers
@@ -266,7 +269,7 @@ class CassieEnv(EnvBase):
         mode = "standing" if getattr(self.provider, "synthetic", False) else str(init.mode)
         qpos, qvel = START_STATES.get(mode)(self.sim, i, r0, init, rng, self._noisy_qpos)
         targets = self.sim.nominal_motor
-        if self.action_centre_name == "reference" and r0.get("qpos") is not None:
+        if self.action_centre_name != "standing" and r0.get("qpos") is not None:
             targets = np.asarray(r0["qpos"], float)[self.layout.motor_qpos]
         self.sim.reset(i, qpos, qvel, targets)
 

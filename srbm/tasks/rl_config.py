@@ -47,8 +47,8 @@ def rl_provider(cfg: DictConfig, run: RLRun):
                           f"{cfg.reference.dir} has no full-body states; rebuild it with `python -m srbm "
                           f"library={cfg.reference.library} library.overwrite=true` or pass env.init.mode=standing")
     centre = str((run.env.get("pd") or {}).get("centre", "standing"))
-    if centre == "reference" and not reference_has_fullbody(provider):
-        raise ConfigError(f"env.pd.centre=reference offsets actions from the reference's joint angles, but the "
+    if centre != "standing" and not reference_has_fullbody(provider):
+        raise ConfigError(f"env.pd.centre={centre} offsets actions from the reference's joint angles, but the "
                           f"library at {cfg.reference.dir} has no full-body states; rebuild it with `python -m srbm "
                           f"library={cfg.reference.library} library.overwrite=true` or pass env.pd.centre=standing")
     checks.check_command_range(run.env, provider.speed_range, str(cfg.reference.get("library") or cfg.reference.dir))
