@@ -172,3 +172,20 @@ def test_the_feedforward_centre_holds_the_robot_up(library):
         heights[centre] = env.last_state.pelvis_pos[:, 2].mean()
         env.close()
     assert heights["reference_feedforward"] > heights["reference"] + 0.03, heights
+
+
+def test_the_zero_action_bench_reports_each_centre(reference_library, tmp_path):
+    """``python -m srbm.bench.zero_action``: one row per centre and speed, the same starts, and the
+    feed-forward's pelvis higher after 0.2 s than the plain reference centre's."""
+    import json
+
+    from srbm.bench.zero_action import main
+
+    out = tmp_path / "zero.json"
+    main(["--speeds", "1.0", "--robots", "3", "--json", str(out), f"reference.dir={reference_library}",
+          "randomization=none"])
+    rows = {r["centre"]: r for r in json.loads(out.read_text())["results"]}
+    assert set(rows) == {"reference", "reference_feedforward"}
+    for row in rows.values():
+        assert 1 <= row["mean_episode_length"] <= 250 and abs(sum(row["terminations"].values()) - 1) < 1e-9
+    assert rows["reference_feedforward"]["pelvis_height_after_8_steps"] > rows["reference"]["pelvis_height_after_8_steps"]
