@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ SAG_STEPS = 8
 def survive(cfg, speed: float, robots: int, seed: int) -> dict:
     """One case: ``robots`` robots at ``speed`` under zero actions until each first episode ends."""
     from srbm.env import make_env
+    from srbm.env.rollout import POLICIES, run_first_episodes
     from srbm.tasks.rl_config import rl_provider, rl_run
 
     run = rl_run(cfg)
@@ -38,36 +40,25 @@ def survive(cfg, speed: float, robots: int, seed: int) -> dict:
     env_cfg["command"] = dict(env_cfg.get("command") or {}, speed=float(speed))
     env = make_env(env_cfg, run.reward, run.randomization, provider, mjcf=run.mjcf, num_envs=robots,
                    seed=seed, termination_cfg=run.termination)
+    reward = np.zeros(robots)
+    sag = np.full(robots, np.nan)
+    steps = [0]
+
+    def observe(alive: np.ndarray) -> None:
+        steps[0] += 1
+        reward[:] += alive * env.last_state.reward
+        if steps[0] == SAG_STEPS:
+            sag[:] = np.where(alive, env.last_state.pelvis_pos[:, 2], np.nan)
+
     try:
-        td = env.reset()
-        alive = np.ones(robots, bool)
-        length = np.zeros(robots)
-        reward = np.zeros(robots)
-        sag = np.full(robots, np.nan)
-        reasons = np.zeros(robots, int)
-        for step in range(env.episode_steps):
-            td["action"] = torch.zeros(robots, 10)
-            nxt = env.step(td)["next"]
-            done = nxt["done"].numpy().ravel()
-            length += alive
-            reward += alive * nxt["reward"].numpy().ravel()
-            if step + 1 == SAG_STEPS:
-                sag = np.where(alive, env.last_state.pelvis_pos[:, 2], np.nan)
-            ended = done & alive
-            reasons[ended] = nxt["termination_reason"].numpy().ravel()[ended]
-            alive &= ~done
-            if not alive.any():
-                break
-            td = nxt
-        names = env.termination_reasons
+        first = run_first_episodes(env, POLICIES.get("zero")(env), env.episode_steps, observe)
     finally:
         env.close()
-    counts = np.bincount(reasons, minlength=len(names))
+    length = first.lengths
     return {"speed": float(speed), "mean_episode_length": float(length.mean()),
             "mean_step_reward": float(reward.sum() / max(length.sum(), 1.0)),
             "pelvis_height_after_8_steps": float(np.nanmean(sag)) if np.isfinite(sag).any() else None,
-            "terminations": {names[k] if k else "truncated_or_running": float(counts[k] / robots)
-                             for k in range(len(names)) if counts[k]}}
+            "terminations": {name: count / robots for name, count in Counter(first.reasons).items()}}
 
 
 def main(argv=None) -> dict:

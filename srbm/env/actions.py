@@ -53,13 +53,23 @@ def reference_feedforward_centre(env, step_end_time: np.ndarray) -> np.ndarray:
     """(N, 10) ``reference`` plus each robot's static support torques at that phase over kp."""
     ref = env.reference_at(step_end_time)
     joints = _reference_joints(env, ref)
-    tables = env.feedforward.tables(env.references())          # (N, G + 1, 10), N m
+    tables = _feedforward(env).tables(env.references())        # (N, G + 1, 10), N m
     u = np.asarray(ref["phase"], float) * FEEDFORWARD_GRID
     k = np.clip(np.floor(u).astype(int), 0, FEEDFORWARD_GRID - 1)
     frac = (u - k)[:, None]
     rows = np.arange(len(k))
     tau = (1 - frac) * tables[rows, k] + frac * tables[rows, k + 1]
     return joints + tau / env.pd_kp
+
+
+def _feedforward(env) -> "FeedforwardTorques":
+    """The env's torque tables, built on first use from its (unrandomized) model."""
+    tables = getattr(env, "_feedforward_torques", None)
+    if tables is None:
+        from srbm.env.schema import MOTOR_NAMES
+
+        tables = env._feedforward_torques = FeedforwardTorques(env.sim.base, MOTOR_NAMES)
+    return tables
 
 
 class FeedforwardTorques:

@@ -57,12 +57,12 @@ from tensordict import TensorDict
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from srbm.env.actions import ACTION_CENTRES, FeedforwardTorques
+from srbm.env.actions import ACTION_CENTRES
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import CassieLayout, build_model
-from srbm.env.schema import MOTOR_NAMES, EnvConfig
+from srbm.env.schema import EnvConfig
 from srbm.env.sim import BatchedCassie, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
@@ -144,8 +144,6 @@ class CassieEnv(EnvBase):
         centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
         self.action_centre_name = centre
         self._action_centre = ACTION_CENTRES.get(centre)
-        # the reference's static support torques, for env.pd.centre=reference_feedforward
-        self.feedforward = FeedforwardTorques(model, MOTOR_NAMES) if centre == "reference_feedforward" else None
         self.policy_dt = 1.0 / float(cfg.rates.policy_hz)
         # reward, termination and randomization configs: plain declared terms, built (and their
         # params checked against their functions) by the term managers

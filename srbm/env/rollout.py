@@ -3,7 +3,9 @@
 :func:`run_episode` steps an environment (a :class:`~srbm.env.cassie_env.CassieEnv`, bare or
 wrapped in TorchRL transforms) from a reset until its episode ends or ``max_steps`` steps, with
 ``policy`` choosing the actions, and keeps what ``observe(td, action)`` takes of the state after
-the reset (``action`` None) and after every step. It serves ``task=rollout``
+the reset (``action`` None) and after every step; :func:`run_first_episodes` runs every robot
+of a batched environment through its first episode (``task=eval``'s statistics,
+``srbm.bench.zero_action``). It serves ``task=rollout``
 (:func:`rollout_episode`) and the evaluation rollouts of :mod:`srbm.rl.evaluate`.
 
 :func:`rollout_episode` runs one episode with a :data:`POLICIES` entry (``zero``, ``random``;
@@ -79,6 +81,44 @@ def run_episode(env, policy: Policy, max_steps: int, observe: Callable[[Any, Any
             break
         td = step_mdp(td)
     return Episode(frames=frames, steps=steps, reason=reason, terminated=terminated, stepping_s=stepping)
+
+
+@dataclass
+class FirstEpisodes:
+    """What :func:`run_first_episodes` measured of every robot's first episode."""
+
+    lengths: np.ndarray     # (N,) steps of each robot's first episode
+    reasons: list[str]      # its termination reason, "time_limit" if it was not terminated
+
+
+def run_first_episodes(env, policy: Policy, steps: int, on_step: Callable[[np.ndarray], None] | None = None,
+                       reasons: tuple[str, ...] | None = None) -> FirstEpisodes:
+    """Every robot's first episode from one reset of the batched ``env`` (bare or wrapped), cut
+    at ``steps`` policy steps. ``on_step(alive)`` runs after each step with the (N,) mask of the
+    robots whose first episode that step belongs to; ``reasons`` names the termination codes
+    (default ``env.termination_reasons``)."""
+    names = env.termination_reasons if reasons is None else reasons
+    n = int(env.batch_size[0])
+    lengths = np.zeros(n, dtype=int)
+    alive = np.ones(n, dtype=bool)
+    ended = ["time_limit"] * n
+    td = env.reset()
+    for _ in range(int(steps)):
+        td = env.step(policy(td))
+        if on_step is not None:
+            on_step(alive)
+        lengths += alive
+        nxt = td["next"]
+        done = nxt["done"].reshape(n).numpy()
+        terminated = nxt["terminated"].reshape(n).numpy()
+        codes = nxt["termination_reason"].reshape(n).numpy()
+        for i in np.flatnonzero(alive & done & terminated):
+            ended[i] = names[int(codes[i])]
+        alive &= ~done
+        if not alive.any():
+            break
+        td = step_mdp(td)
+    return FirstEpisodes(lengths=lengths, reasons=ended)
 
 
 def _frame(env, td, action) -> dict[str, Any]:

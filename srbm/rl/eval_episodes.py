@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 import torch
 from torchrl.envs import ExplorationType, set_exploration_type
-from torchrl.envs.utils import step_mdp
 
 from srbm import rotations as quat
 
@@ -54,36 +53,25 @@ def _step_errors(state) -> dict[str, np.ndarray]:
 def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: int, seed: int = 0) -> dict[str, Any]:
     """``episodes`` randomized episodes at ``speed`` (see the module docstring); ``env_factory``
     is a ``(num_envs=, seed=, seed_torch=) -> env`` over :func:`episode_env_configs`."""
+    from srbm.env.rollout import run_first_episodes
+
     n = int(episodes)
     env = env_factory(num_envs=n, seed=seed, seed_torch=False)
     try:
         base = env.base_env
         full = min(int(steps), int(base.episode_steps))
         sums = {k: np.zeros(n) for k in ("vx", *ERROR_KEYS)}
-        lengths = np.zeros(n, dtype=int)
-        alive = np.ones(n, dtype=bool)
-        reasons = ["time_limit"] * n
-        td = env.reset()
+
+        def accumulate(alive: np.ndarray) -> None:
+            errors = _step_errors(base.last_state)
+            for key in sums:
+                sums[key] += np.where(alive, errors[key], 0.0)
+
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            for _ in range(full):
-                td = models.collect_policy(td)
-                td = env.step(td)
-                errors = _step_errors(base.last_state)
-                for key in sums:
-                    sums[key] += np.where(alive, errors[key], 0.0)
-                lengths += alive
-                nxt = td["next"]
-                done = nxt["done"].reshape(n).numpy()
-                terminated = nxt["terminated"].reshape(n).numpy()
-                codes = nxt["termination_reason"].reshape(n).numpy()
-                for i in np.flatnonzero(alive & done & terminated):
-                    reasons[i] = base.termination_reasons[int(codes[i])]
-                alive &= ~done
-                if not alive.any():
-                    break
-                td = step_mdp(td)
+            first = run_first_episodes(env, models.collect_policy, full, accumulate, base.termination_reasons)
     finally:
         env.close()
+    lengths, reasons = first.lengths, first.reasons
     means = {k: v / np.maximum(lengths, 1) for k, v in sums.items()}
     out: dict[str, Any] = {
         "speed": float(speed),
