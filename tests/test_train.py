@@ -282,6 +282,40 @@ def test_resume_refuses_other_settings_in_one_line(trained, tmp_path):
 
 
 @pytest.mark.training
+def test_init_from_fine_tunes_the_networks_under_another_reward(trained, tmp_path):
+    """train.init_from: a new run from a checkpoint's networks, under another reward (which a
+    resume refuses): its networks start as the checkpoint's, Adam starts fresh, the counters
+    continue, and summary.json says where it started."""
+    import json
+
+    run, _ = trained
+    source = torch.load(run / "checkpoint.pt", weights_only=True)
+    tuned = tmp_path / "tuned"
+    proc = run_cli(*_with(tiny(), reward="reference_free", train__total_frames=768,
+                          train__init_from=str(run), hydra__run__dir=tuned))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = read_csv(tuned / "metrics.csv")
+    assert [int(r["iteration"]) for r in rows] == [3] and int(rows[0]["env_steps"]) == 768
+    assert "reward_foot_speed" in rows[0] and "reward_clock" not in rows[0]   # the new reward's terms
+    state = torch.load(tuned / "checkpoint.pt", weights_only=True)
+    steps = {int(s["step"]) for s in state["optimizer"]["state"].values()}
+    assert steps == {int(rows[0]["adam_steps"])}               # a fresh Adam: this iteration's steps only
+    assert state["reward"]["name"] == "reference_free"
+    # one iteration of fine-tuning moved the weights from the source's, but not far: they started there
+    name = next(k for k in source["models"]["actor"] if k.endswith("lstm.weight_hh_l0"))
+    before, after = source["models"]["actor"][name], state["models"]["actor"][name]
+    change = float((after - before).norm() / before.norm())
+    assert 0 < change < 0.2, change
+    summary = json.loads((tuned / "summary.json").read_text())
+    assert summary["init_from"]["env_steps"] == 512 and summary["init_from"]["reward"] == "reference"
+
+    # the networks must fit: another hidden size is refused in one line
+    proc = run_cli(*_with(tiny(), train__init_from=str(run), train__model__actor__hidden_size=8,
+                          hydra__run__dir=tmp_path / "bad"))
+    assert proc.returncode == 2 and "train.init_from" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.training
 def test_eval_reports_tracking_errors_and_records(trained, tmp_path):
     import json
 

@@ -25,6 +25,7 @@ class RLRun:
     seed: int = 0
     mjcf: str | None = None               # robot.mjcf (None: the default model search)
     resume: str | None = None             # train.resume, else the top-level resume
+    init_from: str | None = None          # train.init_from: networks to start from (srbm.rl.resume)
 
     @classmethod
     def from_plain(cls, config: Mapping[str, Any]) -> "RLRun":
@@ -37,4 +38,5 @@ class RLRun:
                    reward=config.get("reward"), randomization=config.get("randomization"),
                    termination=config.get("termination"), seed=int(config.get("seed") or 0),
                    mjcf=None if mjcf is None else str(mjcf),
-                   resume=train.resume or config.get("resume") or None)
+                   resume=train.resume or config.get("resume") or None,
+                   init_from=train.init_from or None)

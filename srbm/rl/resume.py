@@ -2,7 +2,8 @@
 
 The budget, collector sizes, learning rates, evaluation and logging may change between a run and
 its resume; the keys of :data:`RESUME_MUST_MATCH` (dotted paths into the composed config, plain)
-may not, nor the networks (``train.model``) or the reward terms.
+may not, nor the networks (``train.model``) or the reward terms. ``train.init_from`` is the
+looser start of a *new* run from a checkpoint's networks (:func:`load_initial`).
 """
 
 from __future__ import annotations
@@ -52,4 +53,20 @@ def load_resumable(path: str | Path, model_config: dict[str, Any], term_names: l
     if differ:
         raise ConfigError(f"resuming {file} needs the run's own settings; these differ: {'; '.join(differ)}. "
                           "Pass the checkpoint's values, or start a new run")
+    return file, state
+
+
+def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int) -> tuple[Path, dict[str, Any]]:
+    """``(file, state)`` of the checkpoint or published policy at ``path`` whose networks start a
+    fine-tuning run (``train.init_from``): only the networks must fit (``train.model`` and the
+    observation size); the reward, environment and terminations may differ from its own."""
+    file = resolve_checkpoint(path)
+    state = load_checkpoint(file)
+    if state.get("model_config") != model_config:
+        raise ConfigError(f"train.init_from: train.model differs from the checkpoint's ({file}): "
+                          f"{state.get('model_config')}")
+    saved_obs = state.get("obs_dim")
+    if saved_obs is not None and int(saved_obs) != int(obs_dim):
+        raise ConfigError(f"train.init_from: the checkpoint's policy observes {saved_obs} values, "
+                          f"this environment {obs_dim} ({file})")
     return file, state

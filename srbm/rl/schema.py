@@ -154,6 +154,10 @@ class TrainConfig:
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     checkpoint_every: int = 5               # iterations; also at the end and on Ctrl-C
     resume: Optional[str] = None            # a checkpoint.pt or a run directory to continue from
+    init_from: Optional[str] = None         # a checkpoint, run directory or published policy whose
+                                            # networks start this run (fine-tuning: the reward,
+                                            # env and terminations may differ; fresh Adam;
+                                            # the step and iteration counters continue)
     ablate_terms: list[str] = field(default_factory=list)   # reward terms whose weight is set to 0
                                                             # (sweeps/ablation_rewards.yaml)
     progress: bool = True                   # progress bar with ETA (stderr)

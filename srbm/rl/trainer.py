@@ -35,6 +35,9 @@ time, the metrics rows and the torch RNG state. ``train.resume=PATH`` (a checkpo
 directory) continues from there: same iteration count, optimizer state and metrics history, new
 episodes (the simulators' states are not saved); worker seeds are drawn from ``(seed,
 iteration)`` so a resumed run does not replay the randomness of its first iterations.
+``train.init_from=PATH`` (a checkpoint, run directory or published policy) starts a *new* run
+from those networks instead, under this command's reward, environment and terminations (fine-
+tuning); Adam starts fresh, the counters continue (``summary.json`` ``init_from`` says from what).
 
 Ctrl-C (SIGINT) or SIGTERM: while collecting, the batch is dropped at once; while updating, the
 update finishes first (a second Ctrl-C stops at once, without saving). Then a checkpoint of the
@@ -66,7 +69,7 @@ from srbm.rl.loss import make_loss, make_optimizer
 from srbm.rl.metrics import MetricsLog
 from srbm.rl.models import make_models
 from srbm.rl.ppo_update import episode_stats, ppo_update
-from srbm.rl.resume import load_resumable
+from srbm.rl.resume import load_initial, load_resumable
 
 
 def sizes(tcfg) -> tuple[int, int, int]:
@@ -116,8 +119,11 @@ class Trainer:
         self.wall_time = 0.0
         self.rows: list[dict[str, Any]] = []
         self.resumed_from: str | None = None
-        if run.resume:
+        self.init_from: dict[str, Any] | None = None
+        if run.resume:   # a resumed fine-tuning run keeps its own networks; its init_from is in the checkpoint
             self._resume(run.resume)
+        elif run.init_from:
+            self._init_from(run.init_from)
         # the budget is in environment steps: whole iterations until env_steps >= total_frames
         # (at least one for a new run), so a resume with other collector sizes still meets it
         remaining = max(int(self.tcfg.total_frames) - self.env_steps, 0 if run.resume else 1)
@@ -145,6 +151,7 @@ class Trainer:
             "reward": self.reward_cfg,
             "reward_terms": self.term_names,
             "config": self.run_inputs.config,
+            "init_from": self.init_from,
         }
 
     def save(self) -> Path:
@@ -164,7 +171,21 @@ class Trainer:
         self.wall_time = float(state["wall_time_s"])
         self.rows = list(state["metrics"])
         self.resumed_from = str(file)
+        self.init_from = state.get("init_from")
         print(f"srbm: resuming {file} at iteration {self.iteration} ({self.env_steps} env steps)", file=sys.stderr)
+
+    def _init_from(self, path) -> None:
+        """A new run whose networks (normaliser statistics included) are the checkpoint's, with a
+        fresh Adam; the iteration and step counters continue from it, so ``env_steps`` counts all
+        the experience the policy has had and ``train.total_frames`` is that total."""
+        file, state = load_initial(path, self.model_cfg, self.obs_dim)
+        self.models.load_state_dict(state["models"])
+        self.iteration = int(state.get("iteration") or 0)
+        self.env_steps = int(state.get("env_steps") or 0)
+        self.init_from = {"path": str(file), "iteration": self.iteration, "env_steps": self.env_steps,
+                          "reward": (state.get("reward") or {}).get("name")}
+        print(f"srbm: starting from the networks of {file} (iteration {self.iteration}, "
+              f"{self.env_steps} env steps)", file=sys.stderr)
 
     # ------------------------------------------------------------------ one iteration
     def episode_stats(self, data) -> dict[str, Any]:
@@ -316,6 +337,7 @@ class Trainer:
             "checkpoint": str(checkpoint),
             "metrics": str(self.out_dir / "metrics.csv"),
             "resumed_from": self.resumed_from,
+            "init_from": self.init_from,
             "final_eval": final_eval,
         }
 
