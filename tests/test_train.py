@@ -313,6 +313,10 @@ def test_init_from_fine_tunes_the_networks_under_another_reward(trained, tmp_pat
     proc = run_cli(*_with(tiny(), train__init_from=str(run), train__model__actor__hidden_size=8,
                           hydra__run__dir=tmp_path / "bad"))
     assert proc.returncode == 2 and "train.init_from" in proc.stderr and "Traceback" not in proc.stderr
+    # and the actions must mean what they meant: another action centre is refused in one line
+    proc = run_cli(*_with(tiny(), train__init_from=str(run), env__pd__centre="reference",
+                          hydra__run__dir=tmp_path / "bad2"))
+    assert proc.returncode == 2 and "env.pd" in proc.stderr and "Traceback" not in proc.stderr
 
 
 @pytest.mark.training

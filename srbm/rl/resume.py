@@ -18,8 +18,9 @@ RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "termination", "r
                      "train.ablate_terms")
 
 
-def resume_mismatches(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
-    """``key (checkpoint A, now B)`` for every RESUME_MUST_MATCH key whose values differ."""
+def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
+                      keys: tuple[str, ...] = RESUME_MUST_MATCH) -> list[str]:
+    """``key (checkpoint A, now B)`` for every one of ``keys`` whose values differ."""
     def get(tree, dotted):
         for part in dotted.split("."):
             if not isinstance(tree, dict) or part not in tree:
@@ -28,7 +29,7 @@ def resume_mismatches(saved: dict[str, Any], current: dict[str, Any]) -> list[st
         return tree
 
     out = []
-    for key in RESUME_MUST_MATCH:
+    for key in keys:
         a, b = get(saved, key), get(current, key)
         if a == b:
             continue
@@ -56,10 +57,12 @@ def load_resumable(path: str | Path, model_config: dict[str, Any], term_names: l
     return file, state
 
 
-def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int) -> tuple[Path, dict[str, Any]]:
+def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int,
+                 config: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any]]:
     """``(file, state)`` of the checkpoint or published policy at ``path`` whose networks start a
-    fine-tuning run (``train.init_from``): only the networks must fit (``train.model`` and the
-    observation size); the reward, environment and terminations may differ from its own."""
+    fine-tuning run (``train.init_from``): the networks must fit (``train.model`` and the
+    observation size) and the actions mean the same (``env.pd``: gains, scale, centre); the
+    reward, commands, randomization and terminations may differ from its own."""
     file = resolve_checkpoint(path)
     state = load_checkpoint(file)
     if state.get("model_config") != model_config:
@@ -69,4 +72,9 @@ def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int) -
     if saved_obs is not None and int(saved_obs) != int(obs_dim):
         raise ConfigError(f"train.init_from: the checkpoint's policy observes {saved_obs} values, "
                           f"this environment {obs_dim} ({file})")
+    if config is not None:
+        differ = resume_mismatches(state.get("config") or {}, config, keys=("env.pd",))
+        if differ:
+            raise ConfigError(f"train.init_from: the policy's actions meant another env.pd ({'; '.join(differ)}); "
+                              f"pass the checkpoint's values ({file})")
     return file, state

@@ -178,7 +178,7 @@ class Trainer:
         """A new run whose networks (normaliser statistics included) are the checkpoint's, with a
         fresh Adam; the iteration and step counters continue from it, so ``env_steps`` counts all
         the experience the policy has had and ``train.total_frames`` is that total."""
-        file, state = load_initial(path, self.model_cfg, self.obs_dim)
+        file, state = load_initial(path, self.model_cfg, self.obs_dim, self.run_inputs.config)
         self.models.load_state_dict(state["models"])
         self.iteration = int(state.get("iteration") or 0)
         self.env_steps = int(state.get("env_steps") or 0)
