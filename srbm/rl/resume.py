@@ -40,14 +40,21 @@ def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
     return out
 
 
+def _load_with_networks(path: str | Path, model_config: dict[str, Any], prefix: str = "") -> tuple[Path, dict[str, Any]]:
+    """``(file, state)`` of the checkpoint at ``path`` (a file or a run directory) whose networks
+    are ``model_config``'s (else a config error, ``prefix`` before its message)."""
+    file = resolve_checkpoint(path)
+    state = load_checkpoint(file)
+    if state.get("model_config") != model_config:
+        raise ConfigError(f"{prefix}train.model differs from the checkpoint's ({file}): {state.get('model_config')}")
+    return file, state
+
+
 def load_resumable(path: str | Path, model_config: dict[str, Any], term_names: list[str],
                    config: dict[str, Any]) -> tuple[Path, dict[str, Any]]:
     """``(file, state)`` of the checkpoint at ``path`` (a file or a run directory), once it is
     known to fit this run: same networks, same reward terms, same RESUME_MUST_MATCH settings."""
-    file = resolve_checkpoint(path)
-    state = load_checkpoint(file)
-    if state["model_config"] != model_config:
-        raise ConfigError(f"train.model differs from the checkpoint's ({file}): {state['model_config']}")
+    file, state = _load_with_networks(path, model_config)
     if state.get("reward_terms") != term_names:
         raise ConfigError(f"the reward terms differ from the checkpoint's ({file}): {state.get('reward_terms')}")
     differ = resume_mismatches(state.get("config") or {}, config)
@@ -58,23 +65,18 @@ def load_resumable(path: str | Path, model_config: dict[str, Any], term_names: l
 
 
 def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int,
-                 config: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any]]:
+                 config: dict[str, Any]) -> tuple[Path, dict[str, Any]]:
     """``(file, state)`` of the checkpoint or published policy at ``path`` whose networks start a
     fine-tuning run (``train.init_from``): the networks must fit (``train.model`` and the
     observation size) and the actions mean the same (``env.pd``: gains, scale, centre); the
     reward, commands, randomization and terminations may differ from its own."""
-    file = resolve_checkpoint(path)
-    state = load_checkpoint(file)
-    if state.get("model_config") != model_config:
-        raise ConfigError(f"train.init_from: train.model differs from the checkpoint's ({file}): "
-                          f"{state.get('model_config')}")
+    file, state = _load_with_networks(path, model_config, prefix="train.init_from: ")
     saved_obs = state.get("obs_dim")
     if saved_obs is not None and int(saved_obs) != int(obs_dim):
         raise ConfigError(f"train.init_from: the checkpoint's policy observes {saved_obs} values, "
                           f"this environment {obs_dim} ({file})")
-    if config is not None:
-        differ = resume_mismatches(state.get("config") or {}, config, keys=("env.pd",))
-        if differ:
-            raise ConfigError(f"train.init_from: the policy's actions meant another env.pd ({'; '.join(differ)}); "
-                              f"pass the checkpoint's values ({file})")
+    differ = resume_mismatches(state.get("config") or {}, config, keys=("env.pd",))
+    if differ:
+        raise ConfigError(f"train.init_from: the policy's actions meant another env.pd ({'; '.join(differ)}); "
+                          f"pass the checkpoint's values ({file})")
     return file, state
