@@ -119,6 +119,7 @@ ENV: dict[str, Rule] = {
     "init.yaw_noise": non_negative(), "init.joint_noise": non_negative(),
     "init.ground_clearance": non_negative(),
     "command.speed": optional(finite()), "command.speed_range": optional(interval(lo_positive=False)),
+    "command.focus_range": optional(interval(lo_positive=False)), "command.focus_fraction": within(0, 1),
 }
 
 
@@ -244,3 +245,9 @@ def check_command_range(env: Mapping, library_range: tuple[float, float], librar
     if rng not in (None, _ABSENT) and not (lo - 1e-9 <= rng[0] and rng[1] <= hi + 1e-9):
         raise ConfigError(f"env.command.speed_range={list(rng)!r} is wider than the {library_name} "
                           f"library's range [{lo:g}, {hi:g}]")
+    focus = _get(env, "command.focus_range")
+    if focus not in (None, _ABSENT):
+        flo, fhi = (lo, hi) if rng in (None, _ABSENT) else (float(rng[0]), float(rng[1]))
+        if not (flo - 1e-9 <= focus[0] and focus[1] <= fhi + 1e-9):
+            raise ConfigError(f"env.command.focus_range={list(focus)!r} is outside the commanded speeds "
+                              f"[{flo:g}, {fhi:g}] (env.command.speed_range, else the {library_name} library's)")

@@ -403,6 +403,24 @@ def test_randomization_changes_exactly_the_declared_quantities(provider):
             assert round(b / 1.05) <= env.sim.substeps[i] <= round(b / 0.95)
 
 
+def test_command_focus_draws_that_share_of_speeds_from_its_range(provider):
+    plain = build(compose("reference", "none"), provider, num_envs=1)
+    focus = build(compose("reference", "none", ["env.command.focus_range=[3.0,3.5]",
+                                               "env.command.focus_fraction=0.75"]), provider, num_envs=4)
+    rng = np.random.default_rng(0)
+    draws = np.array([focus._draw_speed(rng) for _ in range(8000)])
+    plain_draws = np.array([plain._draw_speed(rng) for _ in range(8000)])
+    assert draws.min() >= 0.5 and draws.max() <= 3.5                      # still in the speed range
+    # P(v >= 3) = 0.75 + 0.25 * (0.5 / 3.0) with the emphasis, 0.5 / 3.0 without
+    assert abs(np.mean(draws >= 3.0) - (0.75 + 0.25 / 6)) < 0.02
+    assert abs(np.mean(plain_draws >= 3.0) - 1 / 6) < 0.02
+    assert np.mean(draws < 3.0) > 0.15                                     # the rest still trained
+    every = build(compose("reference", "none", ["env.command.focus_range=[3.0,3.5]",
+                                               "env.command.focus_fraction=1.0"]), provider, num_envs=4)
+    every.reset()
+    assert np.all((every._speed >= 3.0) & (every._speed <= 3.5)), every._speed
+
+
 def test_randomization_is_reproducible_from_the_seed(provider):
     cfg = compose("reference", "paper")
     a, b, c = (build(cfg, provider, num_envs=2, seed=s) for s in (5, 5, 6))

@@ -214,6 +214,8 @@ def test_bad_solve_values_are_one_line_config_errors(tmp_path, compose, capsys, 
     (["randomization.terms.joint_damping.params.range=[2.0,1.0]"], "joint_damping.params.range"),
     (["env.command.speed_range=[0.1,3.5]"], "wider than"),
     (["env.command.speed=9.0"], "outside"),
+    (["env.command.focus_range=[0.5,3.0]"], "focus_range"),
+    (["env.command.focus_range=[1.0,1.1]", "env.command.focus_fraction=1.5"], "focus_fraction"),
     (["env.rates.policy_hz=0"], "env.rates.policy_hz"),
     (["speed=1.3000000001"], "outside"),
 ], ids=lambda v: v[0] if isinstance(v, list) else None)

@@ -281,6 +281,22 @@ def test_resume_refuses_other_settings_in_one_line(trained, tmp_path):
     assert "seed (checkpoint 0, now 3)" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def test_resume_check_fills_env_settings_a_checkpoint_predates():
+    """A checkpoint written before an env setting existed ran with its default: resuming with
+    the default matches, anything else differs."""
+    import dataclasses
+
+    from srbm.env.schema import EnvConfig
+    from srbm.rl.resume import resume_mismatches
+
+    now = {"seed": 0, "env": dataclasses.asdict(EnvConfig())}
+    old = {"seed": 0, "env": {**now["env"], "command": {"speed": None, "speed_range": None}}}
+    assert resume_mismatches(old, now) == []
+    focused = {**now, "env": {**now["env"], "command": {**now["env"]["command"], "focus_range": [2.0, 3.0]}}}
+    assert resume_mismatches(old, focused) == ["env.command"]
+    assert resume_mismatches({**old, "seed": 1}, now) == ["seed (checkpoint 1, now 0)"]
+
+
 @pytest.mark.training
 def test_init_from_fine_tunes_the_networks_under_another_reward(trained, tmp_path):
     """train.init_from: a new run from a checkpoint's networks, under another reward (which a

@@ -221,6 +221,19 @@ class CassieEnv(EnvBase):
         lo, hi = self.provider.speed_range
         return float(lo), float(hi)
 
+    def _draw_speed(self, rng: np.random.Generator) -> float:
+        """A commanded speed: ``command.speed``, else uniform in the speed range, or with probability
+        ``command.focus_fraction`` in ``command.focus_range`` (drawn only when it is set, so a
+        configuration without it keeps its random stream)."""
+        command = self._command
+        if command.speed is not None:
+            return float(command.speed)
+        lo, hi = self.speed_range
+        focus = getattr(command, "focus_range", None)
+        if focus is not None and rng.uniform() < float(command.focus_fraction):
+            lo, hi = float(focus[0]), float(focus[1])
+        return float(rng.uniform(lo, hi))
+
     def _reference(self, speed: float):
         key = float(speed)
         ref = self._ref_cache.get(key)
@@ -250,11 +263,7 @@ class CassieEnv(EnvBase):
     def _reset_robot(self, i: int) -> None:
         rng, init = self._rngs[i], self._init
         self.randomization.apply("reset", self.sim, i, rng)
-        if self._command.speed is not None:
-            speed = float(self._command.speed)
-        else:
-            lo, hi = self.speed_range
-            speed = float(rng.uniform(lo, hi))
+        speed = self._draw_speed(rng)
         ref = self._reference(speed)
         if init.random_phase:
             phase = float(rng.uniform(0.0, 1.0))

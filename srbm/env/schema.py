@@ -79,6 +79,10 @@ class CommandConfig:
     speed: Optional[float] = None                 # fixed commanded speed, m/s; null -> uniform in speed_range
     speed_range: Optional[list[float]] = None     # [lo, hi]; null -> the reference provider's range
                                                   # (the library's, provider.speed_range)
+    # a curriculum's emphasis: with probability focus_fraction the speed is drawn uniformly from
+    # focus_range ([lo, hi], inside the speed range) instead; null -> no emphasis
+    focus_range: Optional[list[float]] = None
+    focus_fraction: float = 0.5
 
 
 @dataclass

@@ -8,9 +8,11 @@ looser start of a *new* run from a checkpoint's networks (:func:`load_initial`).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
+from srbm.env.schema import EnvConfig
 from srbm.errors import ConfigError
 from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
 
@@ -28,6 +30,7 @@ def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
             tree = tree[part]
         return tree
 
+    saved = _with_env_defaults(saved)
     out = []
     for key in keys:
         a, b = get(saved, key), get(current, key)
@@ -38,6 +41,21 @@ def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
         else:
             out.append(f"{key} (checkpoint {a!r}, now {b!r})")
     return out
+
+
+def _with_env_defaults(saved: dict[str, Any]) -> dict[str, Any]:
+    """``saved`` with the env settings it predates filled in at their schema defaults (what the
+    run that wrote it used), so a setting added since does not make an old checkpoint differ."""
+    env = saved.get("env")
+    if not isinstance(env, dict):
+        return saved
+
+    def fill(defaults: Any, given: Any) -> Any:
+        if isinstance(defaults, dict) and isinstance(given, dict):
+            return {**defaults, **{k: fill(defaults.get(k), v) for k, v in given.items()}}
+        return given
+
+    return {**saved, "env": fill(dataclasses.asdict(EnvConfig()), env)}
 
 
 def _load_with_networks(path: str | Path, model_config: dict[str, Any], prefix: str = "") -> tuple[Path, dict[str, Any]]:
