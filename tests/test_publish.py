@@ -54,3 +54,21 @@ def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Rerun is switched off" in proc.stderr and not (run / "metrics.rrd").exists()
     assert (run / "metrics.csv").is_file() and (run / "checkpoint.pt").is_file()
+
+
+def test_the_committed_policies_load_without_pickle_and_the_reference_one_runs(reference_library, tmp_path):
+    """policies/*.pt stay loadable by the code (weights only), and run_reference.pt still runs:
+    randomized episodes at 1 m/s on the paper's simulation setting last every step asked."""
+    from conftest import REPO
+
+    for name in ("run_reference", "run_reference_free"):
+        state = torch.load(REPO / "policies" / f"{name}.pt", map_location="cpu", weights_only=True)
+        assert state["published"]["env_steps"] > 1_000_000, name
+    steps = 80
+    proc = run_cli("task=eval", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}", "speed=1.0", "env/sim=paper",
+                   f"train.eval.steps={steps}", "train.eval.episodes=3", "train.eval.record=false",
+                   f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}",
+                   f"hydra.run.dir={tmp_path / 'eval'}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    result = json.loads((tmp_path / "eval" / "summary.json").read_text())["results"][0]
+    assert result["mean_episode_length"] == steps and result["speed_error"] < 0.2, result
