@@ -6,7 +6,7 @@ import json
 
 import torch
 
-from conftest import cassie_xml, run_cli
+from conftest import REPO, cassie_xml, run_cli
 
 TINY = ["train.frames_per_iteration=256", "train.collector.workers=1", "train.collector.envs_per_worker=2",
         "train.sgd.seq_len=32", "train.sgd.batch_size=4", "train.sgd.epochs=1", "train.progress=false",
@@ -59,8 +59,6 @@ def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch)
 def test_the_committed_policies_load_without_pickle_and_the_reference_one_runs(reference_library, tmp_path):
     """policies/*.pt stay loadable by the code (weights only), and run_reference.pt still runs:
     randomized episodes at 1 m/s on the paper's simulation setting last every step asked."""
-    from conftest import REPO
-
     for name in ("run_reference", "run_reference_free"):
         state = torch.load(REPO / "policies" / f"{name}.pt", map_location="cpu", weights_only=True)
         assert state["published"]["env_steps"] > 1_000_000, name
