@@ -251,3 +251,21 @@ def check_command_range(env: Mapping, library_range: tuple[float, float], librar
         if not (flo - 1e-9 <= focus[0] and focus[1] <= fhi + 1e-9):
             raise ConfigError(f"env.command.focus_range={list(focus)!r} is outside the commanded speeds "
                               f"[{flo:g}, {fhi:g}] (env.command.speed_range, else the {library_name} library's)")
+
+
+# which update engine reads which collector's batches (srbm/rl/ppo_update.py)
+TORCHRL_COLLECTORS = ("multi_sync", "single")
+
+
+def check_train(train) -> None:
+    """Combinations of ``train`` settings that cannot run (a :class:`srbm.rl.schema.TrainConfig`)."""
+    sgd, collector = train.sgd, train.collector
+    if sgd.engine == "torchrl" and collector.kind not in TORCHRL_COLLECTORS:
+        raise ConfigError(f"train.sgd.engine=torchrl reads every step's recurrent state, which only TorchRL's "
+                          f"collectors keep: set train.collector.kind to one of {', '.join(TORCHRL_COLLECTORS)} "
+                          f"(not {collector.kind!r}) or train.sgd.engine=grouped")
+    if sgd.minibatch == "chunks" and sgd.engine != "torchrl":
+        raise ConfigError("train.sgd.minibatch=chunks needs train.sgd.engine=torchrl (and a TorchRL collector, "
+                          "train.collector.kind=multi_sync); the grouped engine takes whole trajectories")
+    if collector.workers is not None and int(collector.workers) < 1:
+        raise ConfigError(f"train.collector.workers={collector.workers!r} must be >= 1 (or null: one per core)")

@@ -219,14 +219,14 @@ def blend(a: Trajectory, b: Trajectory, s: float, parameters: dict | None = None
         raise ValueError("entries with different mode structures cannot be blended")
     lin = {name: (1 - s) * getattr(a, name) + s * getattr(b, name)
            for name in ("t", "p", "v", "w", "foot_pos", "foot_force")}
-    q = np.array([slerp(qa, qb, s) for qa, qb in zip(a.q, b.q)])
+    q = slerp(a.q, b.q, s)
     meta = {"maneuver": a.meta.get("maneuver"), "interpolated": True, "blend_weight": s,
             "parameters": parameters or {}, "between": [a.meta.get("parameters"), b.meta.get("parameters")]}
     # full-body states, when both entries have them: qpos on the manifold (quaternion blocks by
     # slerp), qvel linearly; a blend's residuals are not measured, so it carries none
     full = {}
     if a.qpos is not None and b.qpos is not None and a.qpos.shape == b.qpos.shape:
-        full = {"qpos": np.array([interpolate_qpos(x, y, s, a.qpos_quat) for x, y in zip(a.qpos, b.qpos)]),
+        full = {"qpos": interpolate_qpos(a.qpos, b.qpos, s, a.qpos_quat),
                 "qvel": (1 - s) * a.qvel + s * b.qvel, "qpos_quat": a.qpos_quat}
     return Trajectory(**lin, q=q, contact=a.contact, mode_index=a.mode_index, modes=a.modes, mass=a.mass,
                       inertia=a.inertia, gravity=a.gravity, meta=meta, **full)

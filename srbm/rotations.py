@@ -141,15 +141,19 @@ def xyzw(q) -> np.ndarray:
     return np.asarray(q, float)[..., [1, 2, 3, 0]]
 
 
-def slerp(q0, q1, s: float) -> np.ndarray:
-    """Spherical linear interpolation of two unit quaternions at fraction ``s`` (shortest arc)."""
+def slerp(q0, q1, s) -> np.ndarray:
+    """Spherical linear interpolation of unit quaternions (..., 4) at fraction ``s`` (a scalar or
+    broadcastable to the leading shape), along the shortest arc; vectorized over leading axes."""
     q0 = np.asarray(q0, float)
     q1 = np.asarray(q1, float)
-    dot = float(np.dot(q0, q1))
-    if dot < 0:
-        q1, dot = -q1, -dot
-    if dot > 1 - 1e-10:
-        out = (1 - s) * q0 + s * q1
-        return out / np.linalg.norm(out)
-    theta = np.arccos(min(dot, 1.0))
-    return (np.sin((1 - s) * theta) * q0 + np.sin(s * theta) * q1) / np.sin(theta)
+    s = np.asarray(s, float)[..., None]
+    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.abs(dot)
+    near = dot > 1 - 1e-10
+    theta = np.arccos(np.minimum(dot, 1.0))
+    sin_theta = np.where(near, 1.0, np.sin(theta))
+    arc = (np.sin((1 - s) * theta) * q0 + np.sin(s * theta) * q1) / sin_theta
+    line = (1 - s) * q0 + s * q1
+    line = line / np.linalg.norm(line, axis=-1, keepdims=True)
+    return np.where(near, line, arc)

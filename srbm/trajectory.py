@@ -221,10 +221,11 @@ class Trajectory:
 
 
 def interpolate_qpos(a: np.ndarray, b: np.ndarray, s: float, quat_starts) -> np.ndarray:
-    """Between two configurations: plain coordinates linearly, quaternion blocks by slerp."""
+    """Between two configurations (..., nq): plain coordinates linearly, quaternion blocks by
+    slerp (vectorized over leading axes, e.g. all knots of a trajectory at once)."""
     a = np.asarray(a, float)
     b = np.asarray(b, float)
     out = (1 - s) * a + s * b
     for i in np.asarray(quat_starts if quat_starts is not None else (), dtype=int):
-        out[i:i + 4] = rotations.slerp(a[i:i + 4], b[i:i + 4], s)
+        out[..., i:i + 4] = rotations.slerp(a[..., i:i + 4], b[..., i:i + 4], s)
     return out

@@ -50,13 +50,13 @@ def test_synced_weights_collect_the_next_batch(compose, kind, sync):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         collector = make_collector({"kind": kind, "workers": 1, "envs_per_worker": 2}, factory,
-                                   models.collect_policy, frames_per_batch=16, seed=0)
+                                   models, frames_per_batch=16, seed=0)
         try:
             batches = iter(collector)
             before = next(batches)
             _constant_actor(models)
             if sync:
-                sync_weights(collector, models.collect_policy)
+                sync_weights(collector, models)
             after = next(batches)
         finally:
             collector.shutdown()
@@ -68,3 +68,38 @@ def test_synced_weights_collect_the_next_batch(compose, kind, sync):
     constant = torch.full_like(after["loc"], LOC)
     assert not torch.allclose(before["loc"], constant)
     assert torch.allclose(after["loc"], constant) == sync
+
+
+def _log_prob_under_constant_actor(action: torch.Tensor) -> torch.Tensor:
+    return torch.distributions.Normal(torch.full_like(action, LOC), 0.13).log_prob(action).sum(-1)
+
+
+@pytest.mark.parametrize("sync", [True, False])
+def test_lean_workers_collect_with_the_synced_weights(compose, sync):
+    """The lean collector's workers load the weights of the last sync before each batch: the
+    log-probabilities they store are those of the constant actor exactly when it was synced."""
+    from srbm.rl.collector import env_factory, make_collector, sync_weights
+    from srbm.rl.models import make_models
+
+    torch.manual_seed(0)
+    cfg = compose("task=train", "train.model.actor.kind=mlp", "train.model.critic.kind=mlp", "randomization=none")
+    factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
+                          cfg.train.model, termination_cfg=cfg.termination)
+    probe = factory(num_envs=1, seed=0, seed_torch=False)
+    models = make_models(cfg.train.model, 44, probe.action_spec_unbatched)
+    probe.close()
+    collector = make_collector({"kind": "lean", "workers": 2, "envs_per_worker": 2}, factory, models,
+                               frames_per_batch=16, seed=0)
+    try:
+        batches = iter(collector)
+        before = next(batches).data
+        _constant_actor(models)
+        if sync:
+            sync_weights(collector, models)
+        after = next(batches).data
+    finally:
+        collector.shutdown()
+    torch.set_num_threads(1)
+    assert before["action"].shape == after["action"].shape == (4, 4, 10)
+    assert not torch.allclose(before["action_log_prob"], _log_prob_under_constant_actor(before["action"]), atol=1e-4)
+    assert torch.allclose(after["action_log_prob"], _log_prob_under_constant_actor(after["action"]), atol=1e-4) == sync

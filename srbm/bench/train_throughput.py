@@ -49,6 +49,7 @@ def main(argv=None) -> dict:
     overrides = [f"robot.mjcf={mjcf}", "train.rerun=false", "train.eval.every=-1", "train.checkpoint_every=1000000",
                  "train.progress=false", *args.overrides]
     cfg = compose(overrides)
+    from srbm.rl.collector import worker_count
     from srbm.rl.trainer import Trainer
     from srbm.tasks.reference import load_provider
     from srbm.tasks.rl_config import rl_run
@@ -56,15 +57,18 @@ def main(argv=None) -> dict:
     provider = load_provider(cfg)
     with tempfile.TemporaryDirectory(prefix="srbm-bench-train-") as tmp:
         trainer = Trainer(rl_run(cfg), Path(tmp), provider)
-        trainer.iterations = args.iterations
+        # the bench's own iterations, also from a checkpoint's (train.init_from) iteration count
+        first, history = trainer.iteration, len(trainer.rows)
+        trainer.iterations = first + args.iterations
         start = time.perf_counter()
         trainer.run()
         total = time.perf_counter() - start
-        rows = trainer.rows
+        rows = trainer.rows[history:]
     keys = ("iteration", "collect_s", "update_s", "gae_s", "iteration_s", "steps_per_s", "collect_steps_per_s",
             "minibatches", "adam_steps", "sgd_units", "padding_fraction", "epochs", "mean_episode_length")
     result = {
-        "robots": trainer.robots, "workers": int(cfg.train.collector.workers),
+        "robots": trainer.robots, "workers": worker_count(cfg.train.collector), "kind": str(cfg.train.collector.kind),
+        "engine": str(cfg.train.sgd.engine),
         "envs_per_worker": int(cfg.train.collector.envs_per_worker),
         "frames_per_iteration": trainer.frames_per_iteration, "iterations": args.iterations,
         "total_s_with_startup": total, "rows": [{k: r.get(k) for k in keys} for r in rows],

@@ -294,13 +294,18 @@ class CassieEnv(EnvBase):
         mask = None
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict.get("_reset").reshape(self.num_envs).cpu().numpy().astype(bool)
+        return self._to_td(self.reset_arrays(mask))
+
+    def reset_arrays(self, mask: np.ndarray | None = None) -> dict[str, Any]:
+        """Reset the robots where ``mask`` (N,) is True (all if None): the reset's outputs as
+        NumPy arrays (what ``_reset`` puts in its tensordict; the lean collector calls this)."""
         for i in range(self.num_envs):
             if mask is None or mask[i]:
                 self._reset_robot(i)
         state = self._state(self._prev_action, self._prev_action)
         self.last_state = state
         n = self.num_envs
-        out = {
+        return {
             "observation": self._observe(state),
             "reward_terms": {name: np.zeros((n, 1), np.float32) for name in self.rewards.names},
             "diverged": np.zeros((n, 1), bool),
@@ -309,11 +314,15 @@ class CassieEnv(EnvBase):
             "terminated": np.zeros((n, 1), bool),
             "truncated": np.zeros((n, 1), bool),
         }
-        return self._to_td(out)
 
     # ------------------------------------------------------------------ step
     def _step(self, tensordict: TensorDict) -> TensorDict:
-        action = tensordict.get("action").detach().to("cpu", torch.float64).numpy().reshape(self.num_envs, 10)
+        return self._to_td(self.step_arrays(tensordict.get("action").detach().to("cpu").numpy()))
+
+    def step_arrays(self, action: np.ndarray) -> dict[str, Any]:
+        """One policy step of every robot for ``action`` (N, 10), its outputs as NumPy arrays
+        (what ``_step`` puts in its tensordict; the lean collector calls this)."""
+        action = np.asarray(action, np.float64).reshape(self.num_envs, 10)
         action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
         targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
         diverged = self.sim.step(targets)
@@ -339,7 +348,7 @@ class CassieEnv(EnvBase):
             "terminated": terminated.reshape(n, 1),
             "truncated": truncated.reshape(n, 1),
         }
-        return self._to_td(out)
+        return out
 
     # ------------------------------------------------------------------ pieces
     def _state(self, action: np.ndarray, prev_action: np.ndarray) -> StepState:

@@ -6,9 +6,12 @@ Cassie environment (``srbm.env.make_env``, ``num_envs`` robots in one process) w
 length), ``RewardSum`` (``"episode_reward"``: the undiscounted return) and the primers of the
 policy's hidden states.
 
-A collector ``kind`` is a builder in :data:`COLLECTORS` taking ``(env_factory, policy,
-frames_per_batch, seed)`` and the fields of :class:`srbm.rl.schema.CollectorConfig`:
+A collector ``kind`` is a builder in :data:`COLLECTORS` taking ``(env_factory, models,
+frames_per_batch, seed)`` (``models``: :class:`srbm.rl.models.Models`) and the fields of :class:`srbm.rl.schema.CollectorConfig`:
 
+* ``lean`` (default): :class:`srbm.rl.lean_collector.LeanCollector`, ``workers`` processes of
+  ``envs_per_worker`` robots stepping the env's NumPy core and the networks' plain torch modules
+  (no tensordict in the loop), weights through shared memory.
 * ``multi_sync``: TorchRL ``MultiSyncCollector`` over ``workers`` processes, each stepping
   ``envs_per_worker`` robots with one batched policy call per step (TorchRL's per-call overhead
   is about a MuJoCo policy step, so robots are batched rather than given a process each).
@@ -19,16 +22,18 @@ frames_per_batch, seed)`` and the fields of :class:`srbm.rl.schema.CollectorConf
 * ``single``: TorchRL ``Collector`` in this process, ``workers * envs_per_worker`` robots in one
   env (tests, debugging); it steps the trainer's own policy, so there is nothing to send.
 
-:func:`sync_weights` is what the trainer calls after each update, whichever the kind.
-
-Either way a batch is a tensordict of shape ``[robots, T]`` (time last), ``robots = workers *
-envs_per_worker``.
+:func:`sync_weights` is what the trainer calls after each update, whichever the kind;
+:func:`batches` iterates a collector as :class:`~srbm.rl.batch.RolloutBatch` es of ``[robots, T]``
+(time last), ``robots = workers * envs_per_worker``; ``workers: null`` is one per usable core
+(:func:`usable_cores`).
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
+import os
 import signal
 from typing import Any, Callable
 
@@ -65,13 +70,41 @@ def make_train_env(env_cfg: dict, reward_cfg: dict, randomization_cfg: dict, pro
     return TransformedEnv(base, Compose(*transforms))
 
 
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask; ``os.cpu_count()`` elsewhere)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:   # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def worker_count(collector_cfg) -> int:
+    """``collector.workers``, or one per usable core where it is null."""
+    workers = _field(collector_cfg, "workers")
+    return usable_cores() if workers is None else int(workers)
+
+
+def _field(cfg, name: str):
+    return cfg.get(name) if isinstance(cfg, dict) else getattr(cfg, name)
+
+
+@COLLECTORS.register("lean")
+def lean(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
+         workers: int = 2, envs_per_worker: int = 16):
+    """``workers`` processes of ``envs_per_worker`` robots without tensordicts in the loop."""
+    from srbm.rl.lean_collector import LeanCollector
+
+    return LeanCollector(env_factory, copy.deepcopy(models), frames_per_batch, seed, workers=int(workers),
+                         envs_per_worker=int(envs_per_worker))
+
+
 def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(1)
 
 
 @COLLECTORS.register("multi_sync")
-def multi_sync(env_factory: Callable[..., Any], policy, frames_per_batch: int, seed: int, *,
+def multi_sync(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
                workers: int = 2, envs_per_worker: int = 16):
     """``workers`` processes of ``envs_per_worker`` robots; ``env_factory(num_envs=, seed=)``."""
     from torchrl.collectors import MultiSyncCollector
@@ -81,35 +114,51 @@ def multi_sync(env_factory: Callable[..., Any], policy, frames_per_batch: int, s
     from torchrl.weight_update import SharedMemWeightSyncScheme
 
     return MultiSyncCollector(
-        [env_factory] * workers, policy, frames_per_batch=int(frames_per_batch), total_frames=-1,
+        [env_factory] * workers, models.collect_policy, frames_per_batch=int(frames_per_batch), total_frames=-1,
         create_env_kwargs=kwargs, init_fn=_worker_init, num_threads=1, cat_results="stack",
         weight_sync_schemes={"policy": SharedMemWeightSyncScheme()})
 
 
 @COLLECTORS.register("single")
-def single(env_factory: Callable[..., Any], policy, frames_per_batch: int, seed: int, *,
+def single(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
            workers: int = 1, envs_per_worker: int = 16):
     """One env of ``workers * envs_per_worker`` robots in this process."""
     from torchrl.collectors import Collector
 
     env = env_factory(num_envs=int(workers) * int(envs_per_worker), seed=worker_seed(seed, 0), seed_torch=False)
-    return Collector(env, policy, frames_per_batch=int(frames_per_batch), total_frames=-1)
+    return Collector(env, models.collect_policy, frames_per_batch=int(frames_per_batch), total_frames=-1)
 
 
-def make_collector(collector_cfg, env_factory, policy, frames_per_batch: int, seed: int):
+def make_collector(collector_cfg, env_factory, models, frames_per_batch: int, seed: int):
     """The collector of ``collector_cfg`` (a :class:`~srbm.rl.schema.CollectorConfig` or a mapping
-    of its fields)."""
+    of its fields) over the networks ``models``."""
     cfg = dataclasses.asdict(collector_cfg) if dataclasses.is_dataclass(collector_cfg) else dict(collector_cfg)
     kwargs = {k: v for k, v in cfg.items() if k != "kind"}
-    return COLLECTORS.get(str(cfg["kind"]))(env_factory, policy, frames_per_batch, seed, **kwargs)
+    kwargs["workers"] = worker_count(cfg)
+    return COLLECTORS.get(str(cfg["kind"]))(env_factory, models, frames_per_batch, seed, **kwargs)
 
 
-def sync_weights(collector, policy) -> None:
-    """Send ``policy``'s current parameters and buffers to the collector's copies of it (through
-    its weight-sync scheme; a ``single`` collector copies them into its own)."""
+def batches(collector, models):
+    """The collector's batches as :class:`~srbm.rl.batch.RolloutBatch` es."""
+    from srbm.rl.batch import RolloutBatch, from_torchrl
+
+    keys = [k for core in (models.actor_core, models.critic_core) for k in core.state_keys]
+    for batch in collector:
+        yield batch if isinstance(batch, RolloutBatch) else from_torchrl(batch, keys)
+
+
+def sync_weights(collector, models) -> None:
+    """Send the networks' current parameters and buffers to the collector's copies of them
+    (shared memory for ``lean``; the weight-sync scheme for ``multi_sync``; a ``single``
+    collector copies them into its own)."""
     from tensordict import TensorDict
 
-    collector.update_policy_weights_(TensorDict.from_module(policy))
+    from srbm.rl.lean_collector import LeanCollector
+
+    if isinstance(collector, LeanCollector):
+        collector.update_policy_weights_(models)
+    else:
+        collector.update_policy_weights_(TensorDict.from_module(models.collect_policy))
 
 
 def env_factory(env_cfg, reward_cfg, randomization_cfg, provider, mjcf, model_cfg,
@@ -122,4 +171,4 @@ def env_factory(env_cfg, reward_cfg, randomization_cfg, provider, mjcf, model_cf
 
 def robots(collector_cfg) -> int:
     """Robots of a collector config: ``workers * envs_per_worker``."""
-    return int(collector_cfg.workers) * int(collector_cfg.envs_per_worker)
+    return worker_count(collector_cfg) * int(_field(collector_cfg, "envs_per_worker"))

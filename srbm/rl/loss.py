@@ -37,8 +37,9 @@ LOSSES: Registry[Callable[..., "Loss"]] = Registry("loss kind")
 
 @dataclass
 class Loss:
-    module: Any          # a torchrl LossModule: td -> TensorDict of "loss_*" terms and diagnostics
-    advantage: Any       # td -> td with "advantage" and "value_target" (in place)
+    module: Any          # td -> TensorDict of "loss_*" terms and diagnostics (MaskedClipPPO)
+    advantage: Any       # td -> td with "advantage" and "value_target" (in place), values from its critic
+    advantage_from_values: Any = None   # the same estimator reading "state_value" and ("next", "state_value")
 
 
 VALUE_LOSSES: dict[str, Callable[[torch.Tensor, torch.Tensor], torch.Tensor]] = {
@@ -74,38 +75,52 @@ class MaskedClipPPO(nn.Module):
         self.value_loss = VALUE_LOSSES[loss_critic_type]
         self.normalize_advantage = bool(normalize_advantage)
 
+    def entropy(self, dist) -> torch.Tensor:
+        """The action distribution's entropy per step (a one-sample estimate for TanhNormal)."""
+        try:
+            return dist.entropy()
+        except NotImplementedError:
+            return -dist.log_prob(dist.rsample())
+
     def forward(self, td) -> TensorDict:
         adv = td.get("advantage")
         shape = adv.shape[:-1] if adv.shape[-1:] == (1,) else adv.shape
         mask = td.get("mask", None)
         mask = torch.ones(shape, dtype=torch.bool) if mask is None else mask.reshape(shape).bool()
-        adv = adv.reshape(shape)
-        if self.normalize_advantage and int(mask.sum()) > 1:
-            mean = masked_mean(adv, mask)
-            std = masked_mean((adv - mean) ** 2, mask).sqrt()
-            adv = (adv - mean) / (std + 1e-8)
         dist = self.actor_network.get_dist(td)
         log_prob = dist.log_prob(td.get("action")).reshape(shape)
-        log_ratio = log_prob - td.get("action_log_prob").reshape(shape).detach()
-        ratio = log_ratio.exp()
-        surrogate = torch.minimum(ratio * adv, ratio.clamp(1 - self.clip_epsilon, 1 + self.clip_epsilon) * adv)
-        out = {"loss_objective": -masked_mean(surrogate, mask)}
+        entropy = self.entropy(dist).reshape(shape)[mask] if self.entropy_coeff > 0 else None
+        out = ppo_terms(self, log_prob[mask], td.get("action_log_prob").reshape(shape)[mask], adv.reshape(shape)[mask],
+                        entropy)
+        value = self.critic_network(td.clone(False)).get("state_value").reshape(shape)[mask]
+        target = td.get("value_target").reshape(shape)[mask].detach()
+        out["loss_critic"] = self.critic_coeff * self.value_loss(value, target).mean()
         with torch.no_grad():
-            out["kl_approx"] = masked_mean((ratio - 1) - log_ratio, mask)
-            out["clip_fraction"] = masked_mean(((ratio - 1).abs() > self.clip_epsilon).float(), mask)
-        if self.entropy_coeff > 0:
-            try:
-                entropy = dist.entropy().reshape(shape)
-            except NotImplementedError:   # TanhNormal: a one-sample estimate
-                entropy = -dist.log_prob(dist.rsample()).reshape(shape)
-            out["entropy"] = masked_mean(entropy, mask).detach()
-            out["loss_entropy"] = -self.entropy_coeff * masked_mean(entropy, mask)
-        value = self.critic_network(td.clone(False)).get("state_value").reshape(shape)
-        target = td.get("value_target").reshape(shape).detach()
-        out["loss_critic"] = self.critic_coeff * masked_mean(self.value_loss(value, target), mask)
-        with torch.no_grad():
-            out["explained_variance"] = explained_variance(value, target, mask)
+            out["explained_variance"] = explained_variance(value, target)
         return TensorDict(out, batch_size=[])
+
+
+def ppo_terms(loss: MaskedClipPPO, log_prob: torch.Tensor, old_log_prob: torch.Tensor, advantage: torch.Tensor,
+              entropy: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    """The actor's terms over the real steps of a minibatch (flat tensors): the clipped
+    surrogate (advantages normalised over these steps when ``loss.normalize_advantage``), the
+    entropy bonus, ``kl_approx`` and ``clip_fraction``."""
+    adv = advantage
+    if loss.normalize_advantage and adv.numel() > 1:
+        mean = adv.mean()
+        adv = (adv - mean) / (((adv - mean) ** 2).mean().sqrt() + 1e-8)
+    log_ratio = log_prob - old_log_prob.detach()
+    ratio = log_ratio.exp()
+    eps = loss.clip_epsilon
+    surrogate = torch.minimum(ratio * adv, ratio.clamp(1 - eps, 1 + eps) * adv)
+    out = {"loss_objective": -surrogate.mean()}
+    with torch.no_grad():
+        out["kl_approx"] = ((ratio - 1) - log_ratio).mean()
+        out["clip_fraction"] = ((ratio - 1).abs() > eps).float().mean()
+    if entropy is not None:
+        out["entropy"] = entropy.mean().detach()
+        out["loss_entropy"] = -loss.entropy_coeff * entropy.mean()
+    return out
 
 
 def explained_variance(value: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -125,10 +140,12 @@ def clip_ppo(actor, critic, *, gamma: float = 0.95, lmbda: float = 0.95, clip_ep
              normalize_advantage: bool = True) -> Loss:
     advantage = GAE(gamma=float(gamma), lmbda=float(lmbda), value_network=critic, average_gae=False,
                     shifted=False, deactivate_vmap=True)
+    from_values = GAE(gamma=float(gamma), lmbda=float(lmbda), value_network=None, average_gae=False,
+                      shifted=False, deactivate_vmap=True)
     module = MaskedClipPPO(actor, critic, clip_epsilon=clip_epsilon, entropy_coeff=entropy_coeff,
                            critic_coeff=critic_coeff, loss_critic_type=loss_critic_type,
                            normalize_advantage=normalize_advantage)
-    return Loss(module=module, advantage=advantage)
+    return Loss(module=module, advantage=advantage, advantage_from_values=from_values)
 
 
 def make_loss(loss_cfg, actor, critic) -> Loss:

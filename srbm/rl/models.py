@@ -43,7 +43,7 @@ OBS_KEY = "observation"
 NORM_KEY = "observation_normalized"
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
-NETWORKS: Registry[Callable[..., tuple[TensorDictModuleBase, bool]]] = Registry("network kind")
+NETWORKS: Registry[Callable[..., tuple[TensorDictModuleBase, "NetworkCore"]]] = Registry("network kind")
 # action distribution: (class, its keyword arguments)
 DISTRIBUTIONS: Registry[tuple[type, dict]] = Registry("action distribution")
 DISTRIBUTIONS.register("normal")((IndependentNormal, {}))
@@ -108,18 +108,63 @@ class StateIndependentScale(nn.Module):
         return loc, scale
 
 
+@dataclass
+class NetworkCore:
+    """The plain torch modules of one network (the same parameters as its TensorDict module):
+    an optional ``nn.LSTM`` (batch first) and the head. The lean collector steps it and the
+    grouped PPO update runs it over sequences, without tensordicts.
+
+    Recurrent states are ``(h, c)`` of shape ``(num_layers, batch, hidden)``, ``nn.LSTM``'s own
+    layout; the tensordicts of TorchRL's collectors hold them as ``(batch, num_layers, hidden)``
+    under ``"<name>_h"`` / ``"<name>_c"``."""
+
+    name: str
+    lstm: nn.LSTM | None
+    head: nn.Module
+
+    @property
+    def recurrent(self) -> bool:
+        return self.lstm is not None
+
+    @property
+    def state_keys(self) -> tuple[str, ...]:
+        return (f"{self.name}_h", f"{self.name}_c") if self.recurrent else ()
+
+    def zero_state(self, batch: int) -> tuple[torch.Tensor, ...]:
+        if not self.recurrent:
+            return ()
+        shape = (self.lstm.num_layers, int(batch), self.lstm.hidden_size)
+        return torch.zeros(shape), torch.zeros(shape)
+
+    def step(self, x: torch.Tensor, state: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, tuple]:
+        """One step: ``x`` (N, in) -> output (N, out) and the next state."""
+        if not self.recurrent:
+            return self.head(x), ()
+        y, (h, c) = self.lstm(x.unsqueeze(1), tuple(state))
+        return self.head(y[:, 0]), (h, c)
+
+    def sequences(self, x: torch.Tensor, state: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        """``x`` (B, L, in) from the states ``state`` -> outputs (B, L, out)."""
+        if not self.recurrent:
+            return self.head(x)
+        y, _ = self.lstm(x, tuple(state))
+        return self.head(y)
+
+
 @NETWORKS.register("lstm")
 def lstm_network(in_features: int, out_features: int, name: str, *, hidden_size: int = 128,
                  num_layers: int = 2, cells: list[int] = (), activation: str = "tanh"
-                 ) -> tuple[TensorDictModuleBase, bool]:
+                 ) -> tuple[TensorDictModuleBase, NetworkCore]:
     """``NORM_KEY`` -> LSTM -> MLP head -> ``"<name>_out"``; recurrent."""
     lstm = LSTMModule(input_size=in_features, hidden_size=int(hidden_size), num_layers=int(num_layers),
                       in_keys=[NORM_KEY, f"{name}_h", f"{name}_c"],
                       out_keys=[f"{name}_features", ("next", f"{name}_h"), ("next", f"{name}_c")])
     head = MLP(in_features=int(hidden_size), out_features=out_features, num_cells=list(cells),
                activation_class=_activation(activation))
+    if not lstm.lstm.batch_first:
+        raise RuntimeError("torchrl's LSTMModule no longer builds a batch-first nn.LSTM: NetworkCore needs one")
     return TensorDictSequential(lstm, TensorDictModule(head, in_keys=[f"{name}_features"],
-                                                       out_keys=[f"{name}_out"])), True
+                                                       out_keys=[f"{name}_out"])), NetworkCore(name, lstm.lstm, head)
 
 
 @NETWORKS.register("mlp")
@@ -131,7 +176,7 @@ def mlp_network(in_features: int, out_features: int, name: str, *, hidden_size: 
     del hidden_size, num_layers
     net = MLP(in_features=in_features, out_features=out_features, num_cells=list(cells),
               activation_class=_activation(activation))
-    return TensorDictModule(net, in_keys=[NORM_KEY], out_keys=[f"{name}_out"]), False
+    return TensorDictModule(net, in_keys=[NORM_KEY], out_keys=[f"{name}_out"]), NetworkCore(name, None, net)
 
 
 def _activation(name: str) -> type[nn.Module]:
@@ -141,7 +186,7 @@ def _activation(name: str) -> type[nn.Module]:
         raise ValueError(f"unknown activation {name!r}; known: {', '.join(ACTIVATIONS)}") from None
 
 
-def build_network(cfg, in_features: int, out_features: int, name: str) -> tuple[TensorDictModuleBase, bool]:
+def build_network(cfg, in_features: int, out_features: int, name: str) -> tuple[TensorDictModuleBase, NetworkCore]:
     """The network of ``cfg`` (a mapping: ``kind`` and that builder's keyword arguments)."""
     kwargs = {k: v for k, v in cfg.items() if k != "kind"}
     return NETWORKS.get(str(cfg["kind"]))(in_features, out_features, name, **kwargs)
@@ -154,12 +199,32 @@ class Models:
     obs_norm: RunningNorm                # shared by both
     collect_policy: TensorDictModuleBase  # what the collector runs: the actor (+ a recurrent critic)
     action_scale: StateIndependentScale  # the actor's std (learned or fixed)
-    actor_recurrent: bool
-    critic_recurrent: bool
+    actor_core: NetworkCore              # the same parameters as plain modules (lean collector, grouped update)
+    critic_core: NetworkCore
+    distribution: tuple[type, dict]      # the action distribution's class and keyword arguments
+
+    @property
+    def actor_recurrent(self) -> bool:
+        return self.actor_core.recurrent
+
+    @property
+    def critic_recurrent(self) -> bool:
+        return self.critic_core.recurrent
 
     @property
     def recurrent(self) -> bool:
         return self.actor_recurrent or self.critic_recurrent
+
+    def dist(self, actor_out: torch.Tensor):
+        """The action distribution for the actor's raw output (..., actions)."""
+        loc, scale = self.action_scale(actor_out)
+        cls, kwargs = self.distribution
+        return cls(loc, scale, **kwargs)
+
+    def deterministic_action(self, dist) -> torch.Tensor:
+        """The evaluation action of ``dist``: the mean (``normal``) or its tanh (``tanh_normal``),
+        TorchRL's ``ExplorationType.DETERMINISTIC`` for these distributions."""
+        return dist.deterministic_sample
 
     def state_dict(self) -> dict:
         return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict()}
@@ -176,7 +241,7 @@ def make_models(model_cfg, obs_dim: int, action_spec) -> Models:
     obs_norm = RunningNorm(obs_dim, clip=cfg.get("obs_norm_clip", 10.0), enabled=cfg.get("obs_norm", True))
     norm = TensorDictModule(obs_norm, in_keys=[OBS_KEY], out_keys=[NORM_KEY])
 
-    actor_net, actor_rec = build_network(cfg["actor"], obs_dim, action_dim, "actor")
+    actor_net, actor_core = build_network(cfg["actor"], obs_dim, action_dim, "actor")
     action_scale = StateIndependentScale(action_dim, cfg.get("std", 0.13), cfg.get("min_std", 1e-3),
                                          learn=bool(cfg.get("learn_std", False)))
     scale = TensorDictModule(action_scale, in_keys=["actor_out"], out_keys=["loc", "scale"])
@@ -185,12 +250,13 @@ def make_models(model_cfg, obs_dim: int, action_spec) -> Models:
         TensorDictSequential(norm, actor_net, scale), in_keys=["loc", "scale"], spec=action_spec,
         distribution_class=dist_class, distribution_kwargs=dict(dist_kwargs), return_log_prob=True)
 
-    critic_net, critic_rec = build_network(cfg["critic"], obs_dim, 1, "critic")
+    critic_net, critic_core = build_network(cfg["critic"], obs_dim, 1, "critic")
     critic = TensorDictSequential(norm, critic_net,
                                   TensorDictModule(nn.Identity(), in_keys=["critic_out"], out_keys=["state_value"]))
-    collect = TensorDictSequential(actor, critic) if critic_rec else actor
+    collect = TensorDictSequential(actor, critic) if critic_core.recurrent else actor
     return Models(actor=actor, critic=critic, obs_norm=obs_norm, collect_policy=collect,
-                  action_scale=action_scale, actor_recurrent=actor_rec, critic_recurrent=critic_rec)
+                  action_scale=action_scale, actor_core=actor_core, critic_core=critic_core,
+                  distribution=(dist_class, dict(dist_kwargs)))
 
 
 def primers(models: Models):

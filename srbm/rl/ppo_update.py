@@ -1,6 +1,16 @@
 """One PPO update over a collected batch, and the batch's episode statistics.
 
-:func:`ppo_update`: GAE over the whole ``[robots, T]`` batch under ``set_recurrent_mode(True)``
+:func:`ppo_update` runs the engine of ``train.sgd.engine`` (:data:`UPDATE_ENGINES`) on a
+:class:`~srbm.rl.batch.RolloutBatch`:
+
+* ``grouped`` (default; :mod:`srbm.rl.grouped_update`): the same algorithm over length-grouped
+  trajectories with the actor and the critic on two threads; any collector kind.
+* ``torchrl`` (below; the reference implementation the grouped engine is tested against):
+  TorchRL's ``GAE`` with the recurrent critic and ``LSTMModule`` in recurrent mode over padded
+  tensordict minibatches; needs a TorchRL collector (``multi_sync`` or ``single``), whose batches
+  keep every step's recurrent state, and is the engine for ``train.sgd.minibatch=chunks``.
+
+The ``torchrl`` engine: GAE over the whole ``[robots, T]`` batch under ``set_recurrent_mode(True)``
 (values of the recurrent critic from the hidden states stored during collection), then up to
 ``sgd.epochs`` passes over shuffled minibatches (:mod:`srbm.rl.minibatch`: whole trajectories
 or chunks), each a masked clipped-PPO step (:class:`srbm.rl.loss.MaskedClipPPO`) under
@@ -23,8 +33,15 @@ import numpy as np
 import torch
 from torchrl.modules import set_recurrent_mode
 
+from srbm.errors import ConfigError
+from srbm.rl.batch import RolloutBatch, from_torchrl
+from srbm.registry import Registry
+from srbm.rl.grouped_update import grouped_update
 from srbm.rl.loss import explained_variance
 from srbm.rl.minibatch import make_minibatches
+
+UPDATE_ENGINES: Registry = Registry("update engine")
+UPDATE_ENGINES.register("grouped")(grouped_update)
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
              "explained_variance")
@@ -38,7 +55,7 @@ def recurrent():
 def episode_stats(data, term_names, termination_reasons) -> dict[str, Any]:
     """Episode lengths and returns of the batch's finished episodes, per-step reward terms and
     the fraction of finished episodes each termination reason ended (``truncated``: the limit)."""
-    nxt = data["next"]
+    nxt = (data.data if isinstance(data, RolloutBatch) else data)["next"]
     done = nxt["done"].reshape(-1)
     lengths = nxt["step_count"].reshape(-1)[done].double()
     returns = nxt["episode_reward"].reshape(-1)[done].double()
@@ -58,10 +75,22 @@ def episode_stats(data, term_names, termination_reasons) -> dict[str, Any]:
     return row
 
 
-def ppo_update(models, loss, optim, data, sgd) -> dict[str, Any]:
-    """GAE, then the minibatch PPO passes over ``data`` (see the module docstring); ``sgd`` is a
-    :class:`srbm.rl.schema.SGDConfig`. Returns the iteration's optimisation metrics."""
-    data = data.reshape(-1, data.shape[-1])                     # [robots, T]
+def ppo_update(models, loss, optim, batch, sgd) -> dict[str, Any]:
+    """GAE, then the minibatch PPO passes over ``batch`` by the engine ``sgd.engine`` (see the
+    module docstring); ``sgd`` is a :class:`srbm.rl.schema.SGDConfig`. Returns the iteration's
+    optimisation metrics. A TorchRL tensordict (every step's recurrent state) is taken as well."""
+    if not isinstance(batch, RolloutBatch):
+        batch = from_torchrl(batch, [k for c in (models.actor_core, models.critic_core) for k in c.state_keys])
+    return UPDATE_ENGINES.get(str(sgd.engine))(models, loss, optim, batch, sgd)
+
+
+@UPDATE_ENGINES.register("torchrl")
+def torchrl_update(models, loss, optim, batch, sgd) -> dict[str, Any]:
+    """The ``torchrl`` engine (see the module docstring)."""
+    if batch.torchrl is None:
+        raise ConfigError("train.sgd.engine=torchrl needs a TorchRL collector's batch "
+                          "(train.collector.kind=multi_sync or single)")
+    data = batch.torchrl.reshape(-1, batch.torchrl.shape[-1])   # [robots, T]
     if "state_value" in data.keys():     # the collection policy's value: recomputed below
         del data["state_value"]
     start = time.perf_counter()

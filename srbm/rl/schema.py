@@ -93,15 +93,24 @@ class SGDConfig:
     batch_size: int = 64            # [table I] minibatch size: 64 trajectories (or chunks)
     seq_len: int = 64               # chunks: steps per piece; both: the steps per robot are a multiple of it
     target_kl: Optional[float] = None   # e.g. 0.02: stop the epochs once an epoch's mean approximate KL exceeds it
-    threads: int = 1                # torch threads for the update (the collector's workers wait meanwhile)
+    threads: int = 1                # torch intra-op threads for the update (the collector's workers wait meanwhile)
+    # grouped: trajectories sorted by length in groups of group_size, each padded to its own longest
+    # (srbm/rl/grouped_update.py) | torchrl: TorchRL's GAE and LSTMModule over padded minibatches, the
+    # reference implementation (needs collector.kind=multi_sync or single; the engine for chunks)
+    engine: str = "grouped"
+    group_size: int = 16            # grouped: trajectories per LSTM call (CPU LSTMs cost the same per step at 16 as at 64)
+    parallel_networks: bool = True  # grouped: the critic's pass and backward on a second thread beside the actor's
 
 
 @dataclass
 class CollectorConfig:
     """:data:`srbm.rl.collector.COLLECTORS` arguments."""
 
-    kind: str = "multi_sync"        # multi_sync: worker processes | single: in this process
-    workers: int = 2                # worker processes (multi_sync), one per core
+    # lean: worker processes stepping the env's NumPy core and the networks' plain torch modules
+    # (srbm/rl/lean_collector.py) | multi_sync: TorchRL's MultiSyncCollector | single: TorchRL's
+    # Collector in this process
+    kind: str = "lean"
+    workers: Optional[int] = None   # worker processes (lean, multi_sync); null: one per usable core
     envs_per_worker: int = 16       # robots batched in one env per process (one policy call per step)
 
 

@@ -60,6 +60,7 @@ import torch
 from srbm.errors import ConfigError
 from srbm.rl.ablation import ablate
 from srbm.rl.checkpoint import CHECKPOINT, CHECKPOINT_FORMAT, save_checkpoint
+from srbm.rl.collector import batches as rollout_batches
 from srbm.rl.collector import env_factory, make_collector, robots, sync_weights, worker_seed
 from srbm.rl.eval_episodes import episode_env_configs
 from srbm.rl.evaluate import eval_env_configs, evaluate
@@ -248,10 +249,10 @@ class Trainer:
             interrupts.install()
             if self.iteration < self.iterations:
                 interrupts.phase = "startup"   # deferred like an update: the workers must be shut down
-                collector = make_collector(tcfg.collector, self.factory, self.models.collect_policy,
+                collector = make_collector(tcfg.collector, self.factory, self.models,
                                            self.frames_per_iteration, worker_seed(self.seed, self.iteration))
                 torch.set_num_threads(1)
-                batches = iter(collector)
+                batches = rollout_batches(collector, self.models)
                 if interrupts.requested:
                     raise KeyboardInterrupt
             while self.iteration < self.iterations:
@@ -267,7 +268,7 @@ class Trainer:
                     row.update(self.update(data))
                 finally:
                     torch.set_num_threads(1)
-                sync_weights(collector, self.models.collect_policy)
+                sync_weights(collector, self.models)
                 t2 = time.perf_counter()
                 self.iteration += 1
                 self.env_steps += self.frames_per_iteration

@@ -31,6 +31,7 @@ def check_rl_run(run: RLRun) -> None:
     checks.check_env(run.env)
     checks.check_randomization(run.randomization)
     checks.check_reward(run.reward)
+    checks.check_train(run.train)
 
 
 def rl_provider(cfg: DictConfig, run: RLRun):

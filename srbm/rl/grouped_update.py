@@ -1,0 +1,249 @@
+"""The PPO update over whole trajectories without the padding (``train.sgd.engine=grouped``).
+
+The same algorithm as the ``torchrl`` engine (:mod:`srbm.rl.ppo_update`): GAE over the batch,
+then ``epochs`` passes over shuffled minibatches of ``batch_size`` whole trajectories, each
+network started from its trajectory's stored recurrent state, a masked clipped-PPO step per
+minibatch. Two things make it cheaper:
+
+* **Length groups.** A minibatch's trajectories are sorted by length and cut into groups of
+  ``sgd.group_size``; each group is padded only to its own longest trajectory and run through
+  ``nn.LSTM`` as one batch. A recurrent network's output for a sequence does not depend on the
+  other sequences of its batch, and the losses are means over the real steps of the whole
+  minibatch, so the minibatch's loss is the padded one's up to rounding, at a fraction of the
+  padded steps (CPU LSTMs cost the same per sequence step at batch 16 as at 64).
+* **The networks in parallel.** The actor's terms (surrogate, entropy) and the critic's value loss
+  share no parameters: with ``sgd.parallel_networks`` each minibatch's critic pass and backward run
+  on a second thread while the actor's run on this one (torch releases the GIL in its kernels),
+  then one Adam step takes both gradients.
+
+GAE: the critic runs once over every trajectory extended by its last ``next`` observation, which
+gives each step's value and its successor's (inside a trajectory the next observation is the
+following step's observation; at the trajectory's end it is the terminal or the batch's last
+observation); TorchRL's ``GAE`` then computes the advantages from those values. The shuffle
+draws one ``torch.randperm`` per epoch, as the ``torchrl`` engine does, so both engines see the
+same minibatches from the same RNG state (``tests/test_update_engines.py``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from srbm.rl.batch import RolloutBatch
+from srbm.rl.loss import explained_variance, ppo_terms
+from srbm.rl.minibatch import trajectory_spans
+
+
+@dataclass
+class Group:
+    """Trajectories of similar length, padded to the longest: gather indices and the mask."""
+
+    rows: torch.Tensor       # (B,)
+    lengths: torch.Tensor    # (B,)
+    times: torch.Tensor      # (B, L) each trajectory's steps, clamped to its last one
+    mask: torch.Tensor       # (B, L) real steps
+    states: dict[str, tuple[torch.Tensor, torch.Tensor]]   # network -> (h, c) (layers, B, H)
+
+
+class Trajectories:
+    """The batch's trajectories (row, start, length), their initial states and the grouping."""
+
+    def __init__(self, batch: RolloutBatch, cores, group_size: int) -> None:
+        data = batch.data
+        is_init = data.get("is_init")
+        rows, starts, lengths = trajectory_spans(is_init)
+        self.rows = torch.as_tensor(rows, dtype=torch.long)
+        self.starts = torch.as_tensor(starts, dtype=torch.long)
+        self.lengths = torch.as_tensor(lengths, dtype=torch.long)
+        self.count = len(rows)
+        self.group_size = max(int(group_size), 1)
+        # a trajectory resumes the batch's initial state only where it began in an earlier batch
+        carried = (self.starts == 0) & ~is_init.reshape(is_init.shape[0], -1)[self.rows, 0].bool()
+        self.initial: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
+        for core in cores:
+            if not core.recurrent:
+                continue
+            pair = []
+            for key in core.state_keys:
+                state = batch.initial_state[key][self.rows]            # (count, layers, H)
+                pair.append(torch.where(carried[:, None, None], state, torch.zeros_like(state)))
+            self.initial[core.name] = (pair[0], pair[1])
+
+    def groups(self, idx: torch.Tensor, extra: int = 0) -> list[Group]:
+        """``idx`` (trajectory indices) sorted by length and cut into groups of ``group_size``,
+        each ``extra`` steps wider than its longest trajectory."""
+        order = torch.argsort(self.lengths[idx], descending=True, stable=True)
+        idx = idx[order]
+        out = []
+        for g in range(0, len(idx), self.group_size):
+            gi = idx[g:g + self.group_size]
+            n = self.lengths[gi]
+            offset = torch.arange(int(n.max()) + int(extra))
+            mask = offset[None, :] < n[:, None]
+            times = self.starts[gi][:, None] + torch.minimum(offset[None, :], n[:, None] - 1)
+            states = {name: (h[gi].transpose(0, 1).contiguous(), c[gi].transpose(0, 1).contiguous())
+                      for name, (h, c) in self.initial.items()}
+            out.append(Group(rows=self.rows[gi], lengths=n, times=times, mask=mask, states=states))
+        return out
+
+    def padding_fraction(self, batch_size: int) -> float:
+        """Padded steps / all steps of the grouped minibatches of one random split (metrics)."""
+        perm = torch.as_tensor(np.random.default_rng(0).permutation(self.count))
+        real = padded = 0
+        for idx in perm.split(int(batch_size)):
+            for group in self.groups(idx):
+                real += int(group.mask.sum())
+                padded += group.mask.numel()
+        return 1.0 - real / max(padded, 1)
+
+
+def _run(core, norm, obs: torch.Tensor, group: Group) -> torch.Tensor:
+    """A network's outputs over one group (B, L, out)."""
+    x = norm(obs[group.rows[:, None], group.times])
+    return core.sequences(x, group.states.get(core.name, ()))
+
+
+@torch.no_grad()
+def values_and_next(models, data: TensorDict, traj: Trajectories) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each step's value and the value of its next observation, (robots, T, 1) both: the critic
+    over each trajectory followed by the next observation of its last step."""
+    obs = data.get("observation")
+    next_obs = data.get(("next", "observation"))
+    robots, steps = obs.shape[:2]
+    value = torch.zeros(robots, steps, 1)
+    nxt = torch.zeros(robots, steps, 1)
+    for group in traj.groups(torch.arange(traj.count), extra=1):
+        b = torch.arange(len(group.rows))
+        x = obs[group.rows[:, None], group.times].clone()
+        x[b, group.lengths] = next_obs[group.rows, group.times[b, group.lengths - 1]]
+        v = models.critic_core.sequences(models.obs_norm(x), group.states.get("critic", ()))[..., 0]
+        rows = group.rows[:, None].expand_as(group.times)[group.mask]
+        times = group.times[group.mask]
+        value[rows, times, 0] = v[group.mask]
+        nxt[rows, times, 0] = v[:, 1:][group.mask[:, :-1]]
+    return value, nxt
+
+
+class _Pass:
+    """The actor's and the critic's halves of one minibatch step."""
+
+    def __init__(self, models, data: TensorDict, traj: Trajectories, advantage_norm: bool, loss_module) -> None:
+        self.models = models
+        self.obs = data.get("observation")
+        self.action = data.get("action")
+        self.old_log_prob = data.get("action_log_prob")
+        self.advantage = data.get("advantage")
+        self.target = data.get("value_target")
+        self.traj = traj
+        self.normalize = advantage_norm
+        self.loss = loss_module
+
+    def _flat(self, tensor: torch.Tensor, groups: list[Group]) -> torch.Tensor:
+        return torch.cat([tensor[g.rows[:, None], g.times][g.mask] for g in groups])
+
+    def actor(self, groups: list[Group]) -> dict[str, torch.Tensor]:
+        m = self.models
+        log_probs, entropies = [], []
+        for g in groups:
+            dist = m.dist(_run(m.actor_core, m.obs_norm, self.obs, g))
+            log_probs.append(dist.log_prob(self.action[g.rows[:, None], g.times])[g.mask])
+            if self.loss.entropy_coeff > 0:
+                entropies.append(self.loss.entropy(dist)[g.mask])
+        terms = ppo_terms(self.loss, torch.cat(log_probs),
+                          self._flat(self.old_log_prob, groups),
+                          self._flat(self.advantage, groups).reshape(-1),
+                          torch.cat(entropies) if entropies else None)
+        total = terms["loss_objective"] + terms.get("loss_entropy", 0.0)
+        total.backward()
+        return terms
+
+    def critic(self, groups: list[Group]) -> dict[str, torch.Tensor]:
+        m = self.models
+        values = torch.cat([_run(m.critic_core, m.obs_norm, self.obs, g)[..., 0][g.mask] for g in groups])
+        target = self._flat(self.target, groups).reshape(-1)
+        loss = self.loss.critic_coeff * self.loss.value_loss(values, target).mean()
+        loss.backward()
+        with torch.no_grad():
+            ev = explained_variance(values.detach(), target)
+        return {"loss_critic": loss, "explained_variance": ev}
+
+
+def grouped_update(models, loss, optim, batch: RolloutBatch, sgd) -> dict[str, Any]:
+    """GAE, then the minibatch passes (see the module docstring); the iteration's metrics."""
+    data = batch.data.select("observation", "action", "action_log_prob", "is_init",
+                             ("next", "observation"), ("next", "reward"), ("next", "done"),
+                             ("next", "terminated"), ("next", "truncated"))
+    traj = Trajectories(batch, (models.actor_core, models.critic_core), int(sgd.group_size))
+    start = time.perf_counter()
+    value, next_value = values_and_next(models, data, traj)
+    data.set("state_value", value)
+    data.set(("next", "state_value"), next_value)
+    with torch.no_grad():
+        loss.advantage_from_values(data)
+    gae_s = time.perf_counter() - start
+    row: dict[str, Any] = {"explained_variance_before": float(explained_variance(
+        value.reshape(-1), data["value_target"].reshape(-1)))}
+    step = _Pass(models, data, traj, True, loss.module)
+    target_kl = None if sgd.target_kl is None else float(sgd.target_kl)
+    sums: dict[str, list[float]] = defaultdict(list)
+    first_epoch_critic: list[float] = []
+    first_epoch_objective: list[float] = []
+    epochs_done, adam_steps, stopped = 0, 0, False
+    epoch_objective: list[float] = []
+    pool = ThreadPoolExecutor(1) if bool(sgd.parallel_networks) else None
+    try:
+        for epoch in range(int(sgd.epochs)):
+            epoch_kl: list[float] = []
+            epoch_objective = []
+            for idx in torch.randperm(traj.count).split(int(sgd.batch_size)):
+                groups = traj.groups(idx)
+                if pool is not None:
+                    critic_future = pool.submit(step.critic, groups)
+                    out = step.actor(groups)
+                    out.update(critic_future.result())
+                else:
+                    out = step.actor(groups)
+                    out.update(step.critic(groups))
+                norms = optim.step()
+                adam_steps += 1
+                for key, value_ in out.items():
+                    sums[key].append(float(value_.detach()))
+                for name, value_ in norms.items():
+                    sums[f"grad_norm_{name}"].append(value_)
+                epoch_kl.append(float(out["kl_approx"]))
+                epoch_objective.append(float(out["loss_objective"].detach()))
+                if epoch == 0:
+                    first_epoch_critic.append(float(out["loss_critic"].detach()))
+                    first_epoch_objective.append(epoch_objective[-1])
+            epochs_done += 1
+            if target_kl is not None and float(np.mean(epoch_kl)) > target_kl:
+                stopped = True
+                break
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    with torch.no_grad():
+        models.obs_norm.update(data["observation"])
+    row.update({k: float(np.mean(v)) for k, v in sums.items()})
+    row["loss_critic_first_epoch"] = float(np.mean(first_epoch_critic))
+    row["loss_critic_last_epoch"] = float(np.mean(sums["loss_critic"][-len(first_epoch_critic):]))
+    row["loss_objective_first_epoch"] = float(np.mean(first_epoch_objective))
+    row["loss_objective_last_epoch"] = float(np.mean(epoch_objective))
+    row["advantage_std"] = float(data["advantage"].std())
+    row["value_target_mean"] = float(data["value_target"].mean())
+    row["action_std"] = float(models.action_scale.log_std.detach().exp().mean())
+    row["minibatches"] = adam_steps
+    row["adam_steps"] = adam_steps
+    row["epochs"] = epochs_done
+    row["kl_early_stop"] = int(stopped)
+    row["sgd_units"] = traj.count
+    row["padding_fraction"] = traj.padding_fraction(int(sgd.batch_size))
+    row["gae_s"] = gae_s
+    return row
