@@ -68,6 +68,19 @@ def interval(lo_positive: bool = True) -> Rule:
     return check, "must be [low, high] with finite low <= high" + (" and low > 0" if lo_positive else "")
 
 
+def numbers(rule: Rule, *, non_empty: bool = True) -> Rule:
+    """A list whose every item passes ``rule`` (and that holds at least one, with ``non_empty``)."""
+    check, words = rule
+    return ((lambda v: isinstance(v, (list, tuple)) and (len(v) > 0 or not non_empty) and all(check(x) for x in v)),
+            f"must be a {'non-empty ' if non_empty else ''}list, each item of which {words}")
+
+
+def names(*, non_empty: bool = True) -> Rule:
+    return ((lambda v: isinstance(v, (list, tuple)) and (len(v) > 0 or not non_empty)
+             and all(isinstance(x, str) and x for x in v)),
+            f"must be a {'non-empty ' if non_empty else ''}list of names")
+
+
 def finite_vector() -> Rule:
     return (lambda v: isinstance(v, (list, tuple)) and all(_finite(x) for x in v)), "must hold finite numbers"
 
@@ -253,19 +266,70 @@ def check_command_range(env: Mapping, library_range: tuple[float, float], librar
                               f"[{flo:g}, {fhi:g}] (env.command.speed_range, else the {library_name} library's)")
 
 
+# train.* (srbm/rl/schema.py TrainConfig); registry names are checked by check_train
+_NETWORK = {"hidden_size": integer_at_least(1, 65_536), "num_layers": integer_at_least(1, 64),
+            "cells": numbers(integer_at_least(1, 65_536), non_empty=False)}
+TRAIN: dict[str, Rule] = {
+    "total_frames": integer_at_least(1), "frames_per_iteration": integer_at_least(1),
+    **{f"model.{net}.{k}": rule for net in ("actor", "critic") for k, rule in _NETWORK.items()},
+    "model.obs_norm_clip": positive(), "model.std": positive(), "model.min_std": positive(),
+    "loss.gamma": within(0, 1), "loss.lmbda": within(0, 1), "loss.clip_epsilon": positive(),
+    "loss.entropy_coeff": non_negative(), "loss.critic_coeff": positive(),
+    "optim.actor_lr": positive(), "optim.critic_lr": positive(), "optim.eps": positive(),
+    "optim.max_grad_norm": optional(positive()),
+    "sgd.epochs": integer_at_least(1), "sgd.batch_size": integer_at_least(1), "sgd.seq_len": integer_at_least(1),
+    "sgd.target_kl": optional(positive()), "sgd.threads": integer_at_least(1, 1024),
+    "sgd.group_size": integer_at_least(1),
+    "collector.workers": optional(integer_at_least(1, 4096)), "collector.envs_per_worker": integer_at_least(1),
+    "checkpoint_every": integer_at_least(1),
+    "ablate_terms": names(non_empty=False),
+    "eval.every": integer_at_least(-1), "eval.speeds": numbers(finite()), "eval.steps": integer_at_least(1),
+    "eval.episodes": integer_at_least(1), "eval.side_offset": finite(),
+    "compare.rewards": names(), "compare.seeds": numbers(integer_at_least(0)),
+    "compare.stable.fraction": within(0, 1, open_lo=True), "compare.stable.consecutive": integer_at_least(1),
+}
+# fields of TrainConfig where any value of their type means something (the parity test reads this)
+TRAIN_ANY_VALUE: dict[str, str] = {
+    "name": "a label", "model.obs_norm": "on or off", "model.learn_std": "on or off",
+    "loss.normalize_advantage": "on or off", "sgd.parallel_networks": "on or off",
+    "progress": "on or off", "rerun": "on or off", "eval.randomize": "on or off", "eval.record": "on or off",
+    "resume": "a path, checked when loaded (exit 5)", "init_from": "a path, checked when loaded (exit 5)",
+    "compare.arm_overrides": "Hydra overrides, composed (and checked) by each arm's own command",
+}
+# string fields naming a registry entry: (field, module, registry attribute)
+TRAIN_REGISTRIES = (
+    ("model.actor.kind", "srbm.rl.models", "NETWORKS"), ("model.critic.kind", "srbm.rl.models", "NETWORKS"),
+    ("model.actor.activation", "srbm.rl.models", "ACTIVATIONS"),
+    ("model.critic.activation", "srbm.rl.models", "ACTIVATIONS"),
+    ("model.distribution", "srbm.rl.models", "DISTRIBUTIONS"), ("loss.kind", "srbm.rl.loss", "LOSSES"),
+    ("loss.loss_critic_type", "srbm.rl.loss", "VALUE_LOSSES"), ("sgd.minibatch", "srbm.rl.minibatch", "MINIBATCHES"),
+    ("sgd.engine", "srbm.rl.ppo_update", "UPDATE_ENGINES"), ("collector.kind", "srbm.rl.collector", "COLLECTORS"),
+)
 # which update engine reads which collector's batches (srbm/rl/ppo_update.py)
 TORCHRL_COLLECTORS = ("multi_sync", "single")
 
 
 def check_train(train) -> None:
-    """Combinations of ``train`` settings that cannot run (a :class:`srbm.rl.schema.TrainConfig`)."""
-    sgd, collector = train.sgd, train.collector
-    if sgd.engine == "torchrl" and collector.kind not in TORCHRL_COLLECTORS:
+    """Every ``train`` value (a :class:`srbm.rl.schema.TrainConfig` or its plain dict), then the
+    combinations of settings that cannot run."""
+    import dataclasses
+    import importlib
+
+    tree = dataclasses.asdict(train) if dataclasses.is_dataclass(train) else dict(train)
+    check_fields("train", tree, TRAIN)
+    for field, module, attr in TRAIN_REGISTRIES:
+        value = _get(tree, field)
+        known = getattr(importlib.import_module(module), attr)
+        if value is not _ABSENT and value not in known:
+            raise ConfigError(f"train.{field}={value!r} must be one of {', '.join(sorted(known))}")
+    sgd, collector = tree["sgd"], tree["collector"]
+    if sgd["engine"] == "torchrl" and collector["kind"] not in TORCHRL_COLLECTORS:
         raise ConfigError(f"train.sgd.engine=torchrl reads every step's recurrent state, which only TorchRL's "
                           f"collectors keep: set train.collector.kind to one of {', '.join(TORCHRL_COLLECTORS)} "
-                          f"(not {collector.kind!r}) or train.sgd.engine=grouped")
-    if sgd.minibatch == "chunks" and sgd.engine != "torchrl":
+                          f"(not {collector['kind']!r}) or train.sgd.engine=grouped")
+    if sgd["minibatch"] == "chunks" and sgd["engine"] != "torchrl":
         raise ConfigError("train.sgd.minibatch=chunks needs train.sgd.engine=torchrl (and a TorchRL collector, "
                           "train.collector.kind=multi_sync); the grouped engine takes whole trajectories")
-    if collector.workers is not None and int(collector.workers) < 1:
-        raise ConfigError(f"train.collector.workers={collector.workers!r} must be >= 1 (or null: one per core)")
+    if tree["model"]["min_std"] > tree["model"]["std"]:
+        raise ConfigError(f"train.model.min_std={tree['model']['min_std']!r} is above train.model.std="
+                          f"{tree['model']['std']!r}: the std would never be the one asked for")

@@ -94,8 +94,8 @@ def lean(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: i
     """``workers`` processes of ``envs_per_worker`` robots without tensordicts in the loop."""
     from srbm.rl.lean_collector import LeanCollector
 
-    return LeanCollector(env_factory, copy.deepcopy(models), frames_per_batch, seed, workers=int(workers),
-                         envs_per_worker=int(envs_per_worker))
+    return LeanCollector(env_factory, copy.deepcopy(models), frames_per_batch,
+                         [worker_seed(seed, w) for w in range(int(workers))], envs_per_worker=int(envs_per_worker))
 
 
 def _worker_init() -> None:
@@ -153,9 +153,7 @@ def sync_weights(collector, models) -> None:
     collector copies them into its own)."""
     from tensordict import TensorDict
 
-    from srbm.rl.lean_collector import LeanCollector
-
-    if isinstance(collector, LeanCollector):
+    if getattr(collector, "takes_models", False):      # the lean collector
         collector.update_policy_weights_(models)
     else:
         collector.update_policy_weights_(TensorDict.from_module(models.collect_policy))

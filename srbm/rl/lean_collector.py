@@ -173,13 +173,14 @@ def _worker(conn, env_factory: bytes, num_envs: int, seed: int, models, weights,
 
 
 class LeanCollector:
-    """``workers`` processes of ``envs_per_worker`` robots; iterating yields one
+    """One process of ``envs_per_worker`` robots per seed in ``seeds``; iterating yields one
     :class:`RolloutBatch` of ``frames_per_batch`` steps per iteration."""
 
-    def __init__(self, env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
-                 workers: int, envs_per_worker: int, explore: bool = True) -> None:
-        from srbm.rl.collector import worker_seed
+    takes_models = True     # update_policy_weights_ takes the Models (srbm.rl.collector.sync_weights)
 
+    def __init__(self, env_factory: Callable[..., Any], models, frames_per_batch: int, seeds: list[int], *,
+                 envs_per_worker: int, explore: bool = True) -> None:
+        workers = len(seeds)
         self.robots = int(workers) * int(envs_per_worker)
         if int(frames_per_batch) % self.robots:
             raise ValueError(f"frames_per_batch {frames_per_batch} is not a multiple of the {self.robots} robots")
@@ -190,10 +191,10 @@ class LeanCollector:
         factory = cloudpickle.dumps(env_factory)   # as TorchRL's collectors send theirs (configs with dynamic classes)
         self.conns, self.procs, self.buffers = [], [], []
         try:
-            for w in range(int(workers)):
+            for seed in seeds:
                 parent, child = ctx.Pipe()
                 proc = ctx.Process(target=_worker, daemon=True,
-                                   args=(child, factory, int(envs_per_worker), worker_seed(seed, w), models,
+                                   args=(child, factory, int(envs_per_worker), int(seed), models,
                                          self.weights, self.steps))
                 proc.start()
                 child.close()

@@ -30,6 +30,8 @@ from srbm.to.verify import verify, worst_violation
 
 
 def sweep_values(lib_cfg) -> list[float]:
+    if lib_cfg.get("values") is not None and len(lib_cfg["values"]) == 0:
+        raise ConfigError("library.values=[] leaves nothing to solve: give values, or null for start, stop and step")
     if lib_cfg.get("values"):
         values = [float(v) for v in lib_cfg["values"]]
     else:
