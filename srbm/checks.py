@@ -81,6 +81,15 @@ def names(*, non_empty: bool = True) -> Rule:
             f"must be a {'non-empty ' if non_empty else ''}list of names")
 
 
+def arms() -> Rule:
+    """A non-empty mapping of names to lists of Hydra overrides (``key=value``)."""
+    def check(v) -> bool:
+        return (isinstance(v, Mapping) and len(v) > 0 and all(
+            isinstance(items, (list, tuple)) and all(isinstance(o, str) and "=" in o for o in items)
+            for items in v.values()))
+    return check, "must name at least one arm, each a list of key=value overrides"
+
+
 def finite_vector() -> Rule:
     return (lambda v: isinstance(v, (list, tuple)) and all(_finite(x) for x in v)), "must hold finite numbers"
 
@@ -285,7 +294,11 @@ TRAIN: dict[str, Rule] = {
     "ablate_terms": names(non_empty=False),
     "eval.every": integer_at_least(-1), "eval.speeds": numbers(finite()), "eval.steps": integer_at_least(1),
     "eval.episodes": integer_at_least(1), "eval.side_offset": finite(),
-    "compare.rewards": names(), "compare.seeds": numbers(integer_at_least(0)),
+    "stability.every_env_steps": integer_at_least(0), "stability.speeds": optional(numbers(finite())),
+    "stability.count": integer_at_least(1), "stability.episodes": integer_at_least(1),
+    "stability.steps": integer_at_least(1), "stability.survival": within(0, 1, open_lo=True),
+    "stability.consecutive": integer_at_least(1),
+    "compare.arms": arms(), "compare.seeds": numbers(integer_at_least(0)),
     "compare.stable.fraction": within(0, 1, open_lo=True), "compare.stable.consecutive": integer_at_least(1),
 }
 # fields of TrainConfig where any value of their type means something (the parity test reads this)
@@ -293,8 +306,9 @@ TRAIN_ANY_VALUE: dict[str, str] = {
     "name": "a label", "model.obs_norm": "on or off", "model.learn_std": "on or off",
     "loss.normalize_advantage": "on or off", "sgd.parallel_networks": "on or off",
     "progress": "on or off", "rerun": "on or off", "eval.randomize": "on or off", "eval.record": "on or off",
+    "stability.at_start": "on or off",
     "resume": "a path, checked when loaded (exit 5)", "init_from": "a path, checked when loaded (exit 5)",
-    "compare.arm_overrides": "Hydra overrides, composed (and checked) by each arm's own command",
+    "compare.baseline": "the name of an arm (check_train)",
 }
 # string fields naming a registry entry: (field, module, registry attribute)
 TRAIN_REGISTRIES = (
@@ -330,6 +344,10 @@ def check_train(train) -> None:
     if sgd["minibatch"] == "chunks" and sgd["engine"] != "torchrl":
         raise ConfigError("train.sgd.minibatch=chunks needs train.sgd.engine=torchrl (and a TorchRL collector, "
                           "train.collector.kind=multi_sync); the grouped engine takes whole trajectories")
+    compare = tree["compare"]
+    if compare["arms"] and compare["baseline"] not in compare["arms"]:
+        raise ConfigError(f"train.compare.baseline={compare['baseline']!r} must be one of the arms "
+                          f"({', '.join(compare['arms'])})")
     if tree["model"]["min_std"] > tree["model"]["std"]:
         raise ConfigError(f"train.model.min_std={tree['model']['min_std']!r} is above train.model.std="
                           f"{tree['model']['std']!r}: the std would never be the one asked for")

@@ -112,14 +112,14 @@ def test_fuzz_rl_fields_are_refused_in_seconds_or_run_tiny(tmp_path, compose, ca
     assert 2 in outcomes.values(), outcomes
 
 
-@pytest.mark.parametrize("override", ["train.compare.seeds=[]", "train.compare.rewards=[]",
+@pytest.mark.parametrize("override", ["train.compare.seeds=[]", "train.compare.baseline=nope",
                                       "train.compare.stable.fraction=0", "train.compare.stable.consecutive=0",
                                       "train.eval.speeds=[]", "train.eval.episodes=0"])
 def test_a_compare_with_nothing_to_do_is_a_config_error(tmp_path, compose, capsys, tiny_rl_library, override):
     cfg = compose("task=compare", override, f"reference.dir={tiny_rl_library}", f"robot.mjcf={cassie_xml()}")
     code, _ = execute(cfg, tmp_path / "job")
     err = capsys.readouterr().err
-    assert code == 2 and override.split("=")[0] in err, err
+    assert code == 2 and override.split("=")[0] in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_an_empty_library_value_list_is_a_config_error(tmp_path):

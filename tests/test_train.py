@@ -204,9 +204,46 @@ def trained(tmp_path_factory):
     """Two iterations (512 steps) on seed 0 through the CLI; a final evaluation is recorded."""
     run = tmp_path_factory.mktemp("train") / "run"
     t0 = time.perf_counter()
-    proc = run_cli(*tiny("train.total_frames=512", f"hydra.run.dir={run}"))
+    proc = run_cli(*tiny("train.total_frames=512", f"hydra.run.dir={run}", *STABILITY))
     assert proc.returncode == 0, proc.stderr[-3000:]
     return run, time.perf_counter() - t0
+
+
+# the stability criterion's evaluation every iteration, small (srbm/rl/stability.py)
+STABILITY = ("train.stability.every_env_steps=256", "train.stability.count=2", "train.stability.episodes=2",
+             "train.stability.steps=15")
+
+
+@pytest.mark.training
+def test_stability_evaluations_are_logged_with_their_policies(trained):
+    from srbm.rl.stability import read_rows
+
+    run, _ = trained
+    rows = read_rows(run)
+    assert [r["env_steps"] for r in rows] == [256, 512] and [r["iteration"] for r in rows] == [1, 2]
+    for r in rows:
+        assert r["episodes"] == 4 and len(r["speeds"]) == 2 and 0 <= r["survival"] <= 1
+        assert r["survival"] == pytest.approx(np.mean(r["survival_per_speed"]))
+        assert 1 <= r["mean_episode_length"] <= 15
+        state = torch.load(run / "stability" / f"env_steps_{r['env_steps']:010d}.pt", weights_only=True)
+        assert state["env_steps"] == r["env_steps"] and "optimizer" not in state and "models" in state
+    metrics = read_csv(run / "metrics.csv")
+    assert [m["stability_survival"] for m in metrics] == pytest.approx([r["survival"] for r in rows])
+
+
+def test_steps_to_stable_eval_is_the_first_of_the_consecutive_evaluations():
+    from srbm.rl.stability import due, stability_speeds, steps_to_stable_eval
+
+    rows = [{"env_steps": s, "survival": v} for s, v in
+            ((1e6, 0.5), (2e6, 0.96), (3e6, 0.9), (4e6, 0.95), (5e6, 1.0), (6e6, 0.99))]
+    assert steps_to_stable_eval(rows) == 4e6
+    assert steps_to_stable_eval(rows, consecutive=3) == 4e6
+    assert steps_to_stable_eval(rows, survival=0.999) is None
+    assert steps_to_stable_eval(rows[::-1], consecutive=1) == 2e6     # order of the rows does not matter
+    assert due(999_999, 1_000_000, 1_000_000) and not due(1_000_000, 1_051_200, 1_000_000)
+    assert due(980_000, 1_031_200, 1_000_000) and not due(0, 10, 0)
+    assert stability_speeds(None, 8, (0.1, 3.5)) == pytest.approx([0.1 + k * 3.4 / 7 for k in range(8)], abs=1e-4)
+    assert stability_speeds([1.0, 2.0], 8, (0.1, 3.5)) == [1.0, 2.0]
 
 
 @pytest.mark.training
@@ -448,7 +485,7 @@ def test_compare_stops_on_a_signal_to_its_own_pid(tmp_path):
                  task="compare", train__total_frames=1000000, hydra__run__dir=root)
     proc = subprocess.Popen([sys.executable, "-m", "srbm", *args], cwd=REPO, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    first = root / "reference_seed0"
+    first = root / "reference_paper_seed0"      # the first arm of conf/train/ppo.yaml
     try:
         deadline = time.time() + 120
         while time.time() < deadline and not (first / "metrics.csv").is_file():
@@ -463,7 +500,7 @@ def test_compare_stops_on_a_signal_to_its_own_pid(tmp_path):
     assert proc.returncode == 130, err[-3000:]
     state = torch.load(first / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == len(read_csv(first / "metrics.csv")) >= 1
-    assert not (root / "reference_free_seed0").exists()
+    assert not (root / "reference_ff_seed0").exists() and not (root / "reference_free_seed0").exists()
 
 
 # ---------------------------------------------------------------------- fig. 7 and sweeps
@@ -471,7 +508,7 @@ def test_compare_stops_on_a_signal_to_its_own_pid(tmp_path):
 def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
     from srbm.rl.compare import aggregate, steps_to_stable
     from srbm.rl.metrics import write_csv
-    from srbm.tasks.compare import forwarded_overrides
+    from srbm.tasks.compare import arm_budget, forwarded_overrides
 
     assert steps_to_stable([1, 2, 3, 4, 5], [100, 246, 250, 249, 250], 245, 3) == 2
     assert steps_to_stable([1, 2, 3, 4], [246, 250, 100, 250], 245, 3) is None
@@ -482,17 +519,30 @@ def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
             write_csv(tmp_path / f"{reward}_seed{seed}" / "metrics.csv",
                       [{"iteration": i + 1, "env_steps": (i + 1) * step, "mean_episode_length": v,
                         "mean_return": v / 10, "wall_time_s": i} for i, v in enumerate(lengths)])
-    out = aggregate(tmp_path, ["reference", "reference_free"], [0, 1], 250, 0.98, 3)
-    ref, free = out["rewards"]["reference"], out["rewards"]["reference_free"]
+    from srbm.rl.stability import append_row
+
+    for reward, first in (("reference", 3), ("reference_free", 9)):   # evaluations every 1e6 steps
+        for seed in (0, 1):
+            for k in range(1, 13):
+                append_row(tmp_path / f"{reward}_seed{seed}",
+                           {"env_steps": k * 1_000_000, "iteration": k, "survival": 1.0 if k >= first + seed else 0.5,
+                            "episodes": 40, "mean_episode_length": 200.0, "speeds": [0.1, 3.5],
+                            "survival_per_speed": [1.0, 1.0]})
+    out = aggregate(tmp_path, ["reference", "reference_free"], [0, 1], 250, 0.98, 3, baseline="reference_free")
+    ref, free = out["arms"]["reference"], out["arms"]["reference_free"]
+    assert ref["steps_to_stable_eval"] == {0: 3e6, 1: 4e6} and free["steps_to_stable_eval"] == {0: 9e6, 1: 1e7}
+    assert out["steps_to_stable_eval"] == {"reference": 3.5e6, "reference_free": 9.5e6}
+    assert out["sample_efficiency_ratio_eval"]["reference"] == pytest.approx(9.5 / 3.5)
     assert ref["steps_to_stable"][0] < ref["steps_to_stable"][1] < free["steps_to_stable"][0]
-    assert out["sample_efficiency_ratio"] > 2
+    assert out["sample_efficiency_ratio"]["reference"] > 2 and list(out["sample_efficiency_ratio"]) == ["reference"]
     assert ref["wall_time_s"][0] == 29 and ref["steps_per_s"][1] == pytest.approx(30 * step / 29)
     assert ref["best_mean_episode_length"] == 250
     curves = (tmp_path / "curves.csv").read_text().splitlines()
-    assert curves[0] == "reward,seed,iteration,env_steps,mean_episode_length,mean_return" and len(curves) == 121
+    assert curves[0] == "arm,seed,iteration,env_steps,mean_episode_length,mean_return" and len(curves) == 121
     assert (tmp_path / "fig7.png").stat().st_size > 10_000
     assert out["steps_to_stable"]["reference"] == ref["mean_curve_steps_to_stable"]
-    assert out["sample_efficiency_bound"] == {"kind": "measured", "value": out["sample_efficiency_ratio"]}
+    assert out["sample_efficiency_bound"]["reference"] == {"kind": "measured",
+                                                           "value": out["sample_efficiency_ratio"]["reference"]}
 
     # an arm that never gets there: the ratio is bounded by its budget
     write_csv(tmp_path / "slow" / "reference_free_seed0" / "metrics.csv",
@@ -502,15 +552,18 @@ def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
         (tmp_path / "slow" / f"reference_seed{seed}").mkdir(parents=True)
         (tmp_path / "slow" / f"reference_seed{seed}" / "metrics.csv").write_text(
             (tmp_path / "reference_seed0" / "metrics.csv").read_text())
-    slow = aggregate(tmp_path / "slow", ["reference", "reference_free"], [0], 250, 0.98, 3)
+    slow = aggregate(tmp_path / "slow", ["reference", "reference_free"], [0], 250, 0.98, 3, baseline="reference_free")
     assert slow["steps_to_stable"]["reference_free"] is None
-    bound = slow["sample_efficiency_bound"]
+    bound = slow["sample_efficiency_bound"]["reference"]
     assert bound["kind"] == "lower" and bound["value"] == pytest.approx(30 * step / slow["steps_to_stable"]["reference"])
     assert any("more than" in line for line in slow["report"])
 
-    kept, plus = forwarded_overrides(["+reward=reference", "train.total_frames=1e6", "seed=3", "task=compare",
-                                      "hydra/launcher=joblib", "hydra.run.dir=x", "train.resume=y"])
-    assert kept == ["train.total_frames=1e6"] and plus
+    kept = forwarded_overrides(["reward=reference", "train.total_frames=1e6", "seed=3", "task=compare",
+                                "hydra/launcher=joblib", "hydra.run.dir=x", "train.resume=y", "env.pd.centre=standing"],
+                               arm=["reward=reference_free", "env.pd.centre=reference_feedforward"])
+    assert kept == ["train.total_frames=1e6"]       # the arm's own keys win over the command's
+    assert arm_budget(["reward=reference", "train.total_frames=4e7"], 2_000_000) == 40_000_000
+    assert arm_budget(["reward=reference"], 2_000_000) == 2_000_000
 
 
 @pytest.mark.parametrize("sweep,jobs", [("ablation_rewards", 14), ("seeds", 5), ("ablation_terminations", 3),

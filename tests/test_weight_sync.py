@@ -33,11 +33,9 @@ def _constant_actor(models) -> None:
     last.bias.data = torch.full_like(last.bias, LOC)
 
 
-# single without a sync is not a case: it steps the very policy object it was given, so it
-# sees new weights either way; the worker processes of multi_sync see them only when sent
-@pytest.mark.parametrize("kind,sync", [("single", True), ("multi_sync", True), ("multi_sync", False)])
-def test_synced_weights_collect_the_next_batch(compose, kind, sync):
-    from srbm.rl.collector import env_factory, make_collector, sync_weights
+def _factory_and_models(compose):
+    """An env factory over the synthetic reference and MLP networks (seed 0)."""
+    from srbm.rl.collector import env_factory
     from srbm.rl.models import make_models
 
     torch.manual_seed(0)
@@ -47,6 +45,16 @@ def test_synced_weights_collect_the_next_batch(compose, kind, sync):
     probe = factory(num_envs=1, seed=0, seed_torch=False)
     models = make_models(cfg.train.model, 44, probe.action_spec_unbatched)
     probe.close()
+    return factory, models
+
+
+# single without a sync is not a case: it steps the very policy object it was given, so it
+# sees new weights either way; the worker processes of multi_sync see them only when sent
+@pytest.mark.parametrize("kind,sync", [("single", True), ("multi_sync", True), ("multi_sync", False)])
+def test_synced_weights_collect_the_next_batch(compose, kind, sync):
+    from srbm.rl.collector import make_collector, sync_weights
+
+    factory, models = _factory_and_models(compose)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         collector = make_collector({"kind": kind, "workers": 1, "envs_per_worker": 2}, factory,
@@ -78,16 +86,9 @@ def _log_prob_under_constant_actor(action: torch.Tensor) -> torch.Tensor:
 def test_lean_workers_collect_with_the_synced_weights(compose, sync):
     """The lean collector's workers load the weights of the last sync before each batch: the
     log-probabilities they store are those of the constant actor exactly when it was synced."""
-    from srbm.rl.collector import env_factory, make_collector, sync_weights
-    from srbm.rl.models import make_models
+    from srbm.rl.collector import make_collector, sync_weights
 
-    torch.manual_seed(0)
-    cfg = compose("task=train", "train.model.actor.kind=mlp", "train.model.critic.kind=mlp", "randomization=none")
-    factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
-                          cfg.train.model, termination_cfg=cfg.termination)
-    probe = factory(num_envs=1, seed=0, seed_torch=False)
-    models = make_models(cfg.train.model, 44, probe.action_spec_unbatched)
-    probe.close()
+    factory, models = _factory_and_models(compose)
     collector = make_collector({"kind": "lean", "workers": 2, "envs_per_worker": 2}, factory, models,
                                frames_per_batch=16, seed=0)
     try:

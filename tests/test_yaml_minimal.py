@@ -187,7 +187,7 @@ def test_restated_finds_a_default_and_passes_a_difference():
     from srbm.rl.schema import TrainConfig
 
     data = {"name": "ppo", "total_frames": 1, "loss": {"gamma": 0.95, "lmbda": 0.9},
-            "compare": {"stable": {"fraction": 0.98}, "seeds": [0, 1, 2], "rewards": ["reference"]}}
+            "compare": {"stable": {"fraction": 0.98}, "seeds": [0], "baseline": "reference"}}
     assert restated(TrainConfig, data) == ["name", "loss.gamma", "compare.stable.fraction", "compare.seeds"]
     reward = {"name": "x", "normalize": False,
               "terms": {"a": {"func": "clock", "weight": 0.0, "params": {}}, "b": {"func": "clock", "weight": 1.0}}}
@@ -234,5 +234,5 @@ def test_docs_training_table_matches_the_composed_config(compose):
     layers, units = (int(x) for x in re.search(r"(\d+) layers × (\d+)", rows["policy"]).groups())
     assert rows["policy"].startswith("LSTM") and t.model.actor.kind == "lstm"
     assert (layers, units) == (t.model.actor.num_layers, t.model.actor.hidden_size)
-    workers, robots = (int(x) for x in re.search(r"(\d+) worker processes × (\d+) robots", rows["collector"]).groups())
-    assert (workers, robots) == (t.collector.workers, t.collector.envs_per_worker)
+    robots = int(re.search(r"worker process per core \(\d+ here\) × (\d+) robots", rows["collector"]).group(1))
+    assert t.collector.workers is None and robots == t.collector.envs_per_worker

@@ -7,8 +7,11 @@ defaults:
   - /schema/train/ppo@_here_
   - _self_
 
-compare:                        # task=compare: paper fig. 7
-  arm_overrides:                # what else an arm changes: the reference arm's actions are offsets
-    reference: [env.pd.centre=reference_feedforward]   # from its reference's joint angles (apex's
-    reference_free: []        # ref_pos + action) plus the reference's static support torques over kp
-                              # (srbm/env/actions.py); the baseline has no reference to offset from
+compare:                        # task=compare: paper fig. 7; each arm = the command + these overrides
+  arms:                         # (drop one with ~train.compare.arms.<name>; add train.total_frames=N as its cap)
+    reference_paper:            # the paper's comparison: only the reward differs from the baseline
+      [reward=reference, env.pd.centre=standing]
+    reference_ff:               # ours: actions offset from the reference's joint angles plus its static
+      [reward=reference, env.pd.centre=reference_feedforward]   # support torques over kp (srbm/env/actions.py)
+    reference_free:             # the baseline (train.compare.baseline): periodic reward composition
+      [reward=reference_free, env.pd.centre=standing]

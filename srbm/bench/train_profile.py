@@ -59,13 +59,22 @@ CATEGORIES = (
 
 
 def categorize(profile: cProfile.Profile) -> dict[str, float]:
+    """Own time per category, largest first; ``other Python`` is split out in ``other: ...``
+    entries for its five largest functions."""
     stats = pstats.Stats(profile)
     out: dict[str, float] = {}
+    other: dict[str, float] = {}
     for (file, _line, func), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
         where = f"{file}:{func}".replace(os.sep, "/")
         name = next((cat for cat, keys in CATEGORIES if any(k in where for k in keys)), "other Python")
         out[name] = out.get(name, 0.0) + tottime
-    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+        if name == "other Python":
+            short = f"{Path(file).name}:{func}" if file != "~" else func
+            other[short] = other.get(short, 0.0) + tottime
+    out = dict(sorted(out.items(), key=lambda kv: -kv[1]))
+    for func, sec in sorted(other.items(), key=lambda kv: -kv[1])[:5]:
+        out[f"  other: {func}"] = sec
+    return out
 
 
 def _profiled(fn) -> tuple[dict[str, float], float]:

@@ -8,6 +8,8 @@ is saved is made plain first (NumPy scalars become Python numbers) so that it lo
 
 from __future__ import annotations
 
+import datetime
+
 import io
 import json
 import pickle
@@ -64,3 +66,22 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise FileProblem(f"{path} is not an srbm training checkpoint (format {CHECKPOINT_FORMAT})")
     return state
+
+
+TRAINING_ONLY = ("optimizer", "torch_rng", "metrics")
+
+
+def published_state(state: dict[str, Any], source: str) -> dict[str, Any]:
+    """``state`` without the keys only a resumed training needs, with a ``published`` record."""
+    out = {k: v for k, v in state.items() if k not in TRAINING_ONLY}
+    rows = state.get("metrics") or []
+    last = rows[-1] if rows else {}
+    out["published"] = {
+        "source": source,
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "iteration": state.get("iteration"),
+        "env_steps": state.get("env_steps"),
+        "wall_time_s": state.get("wall_time_s"),
+        "final_mean_episode_length": last.get("mean_episode_length"),
+    }
+    return out

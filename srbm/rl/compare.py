@@ -1,20 +1,29 @@
-"""The paper's experiment (§VI-A, fig. 7): reference-based vs reference-free training, the same
-seeds, budget (``train.total_frames``) and everything else; mean episode length vs environment
-steps, and the steps each needs to reach a stable gait.
+"""The paper's experiment (§VI-A, fig. 7): trainings that differ in one thing (the reward, the
+action centre: ``train.compare.arms``), the same seeds and everything else; mean episode length
+vs environment steps, and the steps each needs to reach a stable gait.
 
-``task=compare`` (:mod:`srbm.tasks.compare`) runs one training per (reward, seed), each in
-``<dir>/<R>_seed<S>/`` (:func:`run_name`); this module aggregates them (:func:`aggregate`, also
+``task=compare`` (:mod:`srbm.tasks.compare`) runs one training per (arm, seed), each in
+``<dir>/<arm>_seed<S>/`` (:func:`run_name`); this module aggregates them (:func:`aggregate`, also
 what a finished re-run does).
 
-Outputs in ``<dir>``: ``curves.csv`` (reward, seed, iteration, env_steps, mean_episode_length,
+Outputs in ``<dir>``: ``curves.csv`` (arm, seed, iteration, env_steps, mean_episode_length,
 mean_return: one row per run and iteration), ``fig7.png`` (per-seed curves thin, the mean over
 seeds bold, the 250-step maximum dashed, the stable points marked); ``srbm.tasks.compare``
 writes the returned summary to ``summary.json``.
 
-"Stable gait" (the paper: "consistently reaches the maximum episode length of 250"): the mean
-episode length of an iteration is at least ``stable.fraction * env.episode_steps`` for
-``stable.consecutive`` iterations in a row; the steps to reach it are the ``env_steps`` at the
-end of the first of those iterations. Reported per seed, and for the mean curve over seeds.
+"Stable gait", two criteria side by side:
+
+1. training curve (the paper: "consistently reaches the maximum episode length of 250"): the
+   mean training episode length of an iteration is at least ``stable.fraction *
+   env.episode_steps`` for ``stable.consecutive`` iterations in a row; the steps to reach it are
+   the ``env_steps`` at the end of the first of them (``steps_to_stable``);
+2. evaluation (:mod:`srbm.rl.stability`): pooled survival of the periodic randomized
+   evaluations >= ``train.stability.survival`` in ``train.stability.consecutive`` evaluations in
+   a row; the first of them (``steps_to_stable_eval``).
+
+Reported per seed and for the mean over seeds; the sample-efficiency ratio of an arm is the
+``baseline`` arm's steps to stable over its own (paper: reference-free / reference ≈ 2.5); where
+one of the two never got there within its budget, a bound instead (``sample_efficiency_bound``).
 """
 
 from __future__ import annotations
@@ -38,39 +47,50 @@ def steps_to_stable(env_steps, lengths, threshold: float, consecutive: int) -> f
     return None
 
 
-def run_name(reward: str, seed: int) -> str:
-    return f"{reward}_seed{int(seed)}"
+def run_name(arm: str, seed: int) -> str:
+    return f"{arm}_seed{int(seed)}"
 
 
-def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: int = 250,
-              fraction: float = 0.98, consecutive: int = 3) -> dict[str, Any]:
-    """``curves.csv``, ``fig7.png`` and the summary dict from the runs under ``root``."""
+def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int = 250,
+              fraction: float = 0.98, consecutive: int = 3, survival: float = 0.95,
+              eval_consecutive: int = 2, baseline: str | None = None) -> dict[str, Any]:
+    """``curves.csv``, ``fig7.png`` and the summary dict from the runs under ``root``; with the
+    evaluation criterion (:mod:`srbm.rl.stability`, each run's ``stability.csv``) beside the
+    training curve's."""
+    from srbm.rl.stability import read_rows, steps_to_stable_eval
+
     root = Path(root)
     threshold = fraction * episode_steps
     curves: dict[str, dict[int, dict[str, np.ndarray]]] = {}
-    lines = ["reward,seed,iteration,env_steps,mean_episode_length,mean_return"]
-    for reward in rewards:
-        curves[reward] = {}
+    lines = ["arm,seed,iteration,env_steps,mean_episode_length,mean_return"]
+    baseline = baseline or arms[-1]
+    for arm in arms:
+        curves[arm] = {}
         for seed in seeds:
-            path = root / run_name(reward, seed) / "metrics.csv"
+            path = root / run_name(arm, seed) / "metrics.csv"
             if not path.is_file():
                 continue
             rows = read_csv(path)
             c = {k: np.array([r[k] for r in rows]) for k in
                  ("iteration", "env_steps", "mean_episode_length", "mean_return", "wall_time_s")}
-            curves[reward][int(seed)] = c
+            curves[arm][int(seed)] = c
             for i in range(len(rows)):
-                lines.append(f"{reward},{int(seed)},{int(c['iteration'][i])},{int(c['env_steps'][i])},"
+                lines.append(f"{arm},{int(seed)},{int(c['iteration'][i])},{int(c['env_steps'][i])},"
                              f"{c['mean_episode_length'][i]:.6g},{c['mean_return'][i]:.6g}")
     atomic_write_text(root / "curves.csv", "\n".join(lines) + "\n")
 
     result: dict[str, Any] = {"task": "compare", "dir": str(root), "threshold": threshold,
-                              "consecutive": consecutive, "rewards": {}}
+                              "consecutive": consecutive, "baseline": baseline, "arms": {}}
     means: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for reward, runs in curves.items():
+    for arm, runs in curves.items():
         per_seed = {seed: steps_to_stable(c["env_steps"], c["mean_episode_length"], threshold, consecutive)
                     for seed, c in runs.items()}
         entry: dict[str, Any] = {"seeds": sorted(runs), "steps_to_stable": per_seed}
+        evaluations = {seed: read_rows(root / run_name(arm, seed)) for seed in runs}
+        entry["stability_evaluations"] = {seed: [(r["env_steps"], r["survival"]) for r in rows]
+                                          for seed, rows in evaluations.items()}
+        entry["steps_to_stable_eval"] = {seed: steps_to_stable_eval(rows, survival, eval_consecutive)
+                                         for seed, rows in evaluations.items()}
         # the cost of each run: wall time of its training (cumulative over resumes) and steps/s
         entry["wall_time_s"] = {seed: float(c["wall_time_s"][-1]) for seed, c in runs.items()}
         entry["steps_per_s"] = {seed: float(c["env_steps"][-1] / c["wall_time_s"][-1])
@@ -79,7 +99,7 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
             n = min(len(c["env_steps"]) for c in runs.values())
             steps = next(iter(runs.values()))["env_steps"][:n]
             mean = np.nanmean(np.stack([c["mean_episode_length"][:n] for c in runs.values()]), axis=0)
-            means[reward] = (steps, mean)
+            means[arm] = (steps, mean)
             entry["mean_curve_steps_to_stable"] = steps_to_stable(steps, mean, threshold, consecutive)
             entry["env_steps"] = int(steps[-1]) if n else 0
             entry["final_mean_episode_length"] = float(mean[-1]) if n else math.nan
@@ -87,13 +107,27 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
             reached = [v for v in per_seed.values() if v is not None]
             entry["seeds_stable"] = len(reached)
             entry["median_steps_to_stable"] = float(np.median(reached)) if len(reached) == len(runs) else None
-        result["rewards"][reward] = entry
+        reached_eval = [v for v in entry["steps_to_stable_eval"].values() if v is not None]
+        entry["median_steps_to_stable_eval"] = (float(np.median(reached_eval)) if reached_eval
+                                                and len(reached_eval) == len(runs) else None)
+        result["arms"][arm] = entry
 
-    ref, free = result["rewards"].get("reference", {}), result["rewards"].get("reference_free", {})
-    a, b = ref.get("mean_curve_steps_to_stable"), free.get("mean_curve_steps_to_stable")
-    result["sample_efficiency_ratio"] = (b / a) if (a and b) else None
-    result["steps_to_stable"] = {reward: e.get("mean_curve_steps_to_stable") for reward, e in result["rewards"].items()}
-    result["sample_efficiency_bound"] = _ratio_bound(a, b, ref.get("env_steps"), free.get("env_steps"))
+    result["steps_to_stable"] = {arm: e.get("mean_curve_steps_to_stable") for arm, e in result["arms"].items()}
+    result["steps_to_stable_eval"] = {arm: e.get("median_steps_to_stable_eval") for arm, e in result["arms"].items()}
+    result["env_steps_run"] = {arm: e.get("env_steps") for arm, e in result["arms"].items()}
+    result["stability_criterion"] = {"survival": survival, "consecutive": eval_consecutive}
+    # ratios: the baseline's steps to stable over each other arm's, under each criterion
+    base = result["arms"].get(baseline, {})
+    result["sample_efficiency_ratio"], result["sample_efficiency_bound"] = {}, {}
+    result["sample_efficiency_ratio_eval"], result["sample_efficiency_bound_eval"] = {}, {}
+    for arm, e in result["arms"].items():
+        if arm == baseline:
+            continue
+        for suffix, key in (("", "steps_to_stable"), ("_eval", "steps_to_stable_eval")):
+            a, b = result[key].get(arm), result[key].get(baseline)
+            result[f"sample_efficiency_ratio{suffix}"][arm] = (b / a) if (a and b) else None
+            result[f"sample_efficiency_bound{suffix}"][arm] = _ratio_bound(a, b, e.get("env_steps"),
+                                                                           base.get("env_steps"))
     result["report"] = _report(result)
     from srbm.viz.learning_curves import plot_learning_curves
 
@@ -104,8 +138,8 @@ def aggregate(root: Path, rewards: list[str], seeds: list[int], episode_steps: i
 
 
 def _ratio_bound(reference: float | None, free: float | None, reference_budget, free_budget) -> dict[str, Any] | None:
-    """What the runs say about reference_free / reference steps to stable where an arm did not
-    get there: an arm that did not reach it needed more than its budget."""
+    """What the runs say about baseline / arm steps to stable (``free`` the baseline's,
+    ``reference`` the arm's) where one did not get there: it needed more than its budget."""
     if reference and free:
         return {"kind": "measured", "value": free / reference}
     if reference and not free and free_budget:
@@ -120,23 +154,31 @@ def _fmt(steps: float | None) -> str:
 
 
 def _report(result: dict[str, Any]) -> list[str]:
-    lines = [f"stable gait = mean episode length >= {result['threshold']:.0f} for "
+    lines = [f"stable gait (training curve) = mean episode length >= {result['threshold']:.0f} for "
              f"{result['consecutive']} iterations in a row"]
-    for reward, e in result["rewards"].items():
+    for arm, e in result["arms"].items():
         seeds = ", ".join(f"seed {s}: {_fmt(v)}" for s, v in e.get("steps_to_stable", {}).items())
-        lines.append(f"{reward}: mean curve {_fmt(e.get('mean_curve_steps_to_stable'))} "
+        lines.append(f"{arm}: mean curve {_fmt(e.get('mean_curve_steps_to_stable'))} "
                      f"(of {e.get('env_steps', 0):.3g}; final mean episode length "
                      f"{e.get('final_mean_episode_length', math.nan):.1f}); {seeds}")
         cost = ", ".join(f"seed {s}: {e['wall_time_s'][s]:.0f} s, {e['steps_per_s'].get(s, math.nan):.0f} steps/s"
                          for s in e.get("wall_time_s", {}))
         if cost:
-            lines.append(f"{reward}: wall time {cost}")
-    bound = result.get("sample_efficiency_bound")
-    if bound:
-        word = {"measured": "", "lower": "more than ", "upper": "less than "}[bound["kind"]]
-        lines.append(f"reference_free / reference steps to stable: {word}{bound['value']:.2f}x "
-                     f"(paper: ~2.5x, 2.0e7 vs 0.8e7)")
-    elif result["rewards"]:
-        lines.append("reference_free / reference steps to stable: unknown (neither arm reached a stable gait "
-                     "within its budget)")
+            lines.append(f"{arm}: wall time {cost}")
+    crit = result["stability_criterion"]
+    lines.append(f"stable gait (evaluation) = pooled survival >= {crit['survival']:.2f} in {crit['consecutive']} "
+                 f"evaluations in a row (stability.csv)")
+    for arm, e in result["arms"].items():
+        seeds = ", ".join(f"seed {s}: {_fmt(v)}" for s, v in e.get("steps_to_stable_eval", {}).items())
+        lines.append(f"{arm} (evaluation): {seeds or 'no evaluations'}")
+    base = result["baseline"]
+    for suffix, what in (("", "training curve"), ("_eval", "evaluation")):
+        for arm, bound in result[f"sample_efficiency_bound{suffix}"].items():
+            if bound:
+                word = {"measured": "", "lower": "more than ", "upper": "less than "}[bound["kind"]]
+                lines.append(f"{base} / {arm} steps to stable ({what}): {word}{bound['value']:.2f}x "
+                             f"(paper: ~2.5x, 2.0e7 vs 0.8e7)")
+            else:
+                lines.append(f"{base} / {arm} steps to stable ({what}): unknown (neither reached a stable "
+                             f"gait within its budget)")
     return lines

@@ -27,7 +27,6 @@ same minibatches from the same RNG state (``tests/test_update_engines.py``).
 from __future__ import annotations
 
 import time
-from collections import defaultdict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +38,7 @@ from tensordict import TensorDict
 from srbm.rl.batch import RolloutBatch
 from srbm.rl.loss import explained_variance, ppo_terms
 from srbm.rl.minibatch import trajectory_spans
+from srbm.rl.update_epochs import batch_metrics, run_epochs
 
 
 @dataclass
@@ -134,15 +134,13 @@ def values_and_next(models, data: TensorDict, traj: Trajectories) -> tuple[torch
 class _Pass:
     """The actor's and the critic's halves of one minibatch step."""
 
-    def __init__(self, models, data: TensorDict, traj: Trajectories, advantage_norm: bool, loss_module) -> None:
+    def __init__(self, models, data: TensorDict, loss_module) -> None:
         self.models = models
         self.obs = data.get("observation")
         self.action = data.get("action")
         self.old_log_prob = data.get("action_log_prob")
         self.advantage = data.get("advantage")
         self.target = data.get("value_target")
-        self.traj = traj
-        self.normalize = advantage_norm
         self.loss = loss_module
 
     def _flat(self, tensor: torch.Tensor, groups: list[Group]) -> torch.Tensor:
@@ -190,59 +188,29 @@ def grouped_update(models, loss, optim, batch: RolloutBatch, sgd) -> dict[str, A
     gae_s = time.perf_counter() - start
     row: dict[str, Any] = {"explained_variance_before": float(explained_variance(
         value.reshape(-1), data["value_target"].reshape(-1)))}
-    step = _Pass(models, data, traj, True, loss.module)
-    target_kl = None if sgd.target_kl is None else float(sgd.target_kl)
-    sums: dict[str, list[float]] = defaultdict(list)
-    first_epoch_critic: list[float] = []
-    first_epoch_objective: list[float] = []
-    epochs_done, adam_steps, stopped = 0, 0, False
-    epoch_objective: list[float] = []
+    step = _Pass(models, data, loss.module)
     pool = ThreadPoolExecutor(1) if bool(sgd.parallel_networks) else None
+
+    def epoch():
+        return torch.randperm(traj.count).split(int(sgd.batch_size))
+
+    def minibatch_step(idx):
+        groups = traj.groups(idx)
+        if pool is None:
+            out = step.actor(groups)
+            out.update(step.critic(groups))
+            return out
+        critic = pool.submit(step.critic, groups)
+        out = step.actor(groups)
+        out.update(critic.result())
+        return out
+
     try:
-        for epoch in range(int(sgd.epochs)):
-            epoch_kl: list[float] = []
-            epoch_objective = []
-            for idx in torch.randperm(traj.count).split(int(sgd.batch_size)):
-                groups = traj.groups(idx)
-                if pool is not None:
-                    critic_future = pool.submit(step.critic, groups)
-                    out = step.actor(groups)
-                    out.update(critic_future.result())
-                else:
-                    out = step.actor(groups)
-                    out.update(step.critic(groups))
-                norms = optim.step()
-                adam_steps += 1
-                for key, value_ in out.items():
-                    sums[key].append(float(value_.detach()))
-                for name, value_ in norms.items():
-                    sums[f"grad_norm_{name}"].append(value_)
-                epoch_kl.append(float(out["kl_approx"]))
-                epoch_objective.append(float(out["loss_objective"].detach()))
-                if epoch == 0:
-                    first_epoch_critic.append(float(out["loss_critic"].detach()))
-                    first_epoch_objective.append(epoch_objective[-1])
-            epochs_done += 1
-            if target_kl is not None and float(np.mean(epoch_kl)) > target_kl:
-                stopped = True
-                break
+        row.update(run_epochs(sgd, epoch, minibatch_step, optim))
     finally:
         if pool is not None:
             pool.shutdown()
-    with torch.no_grad():
-        models.obs_norm.update(data["observation"])
-    row.update({k: float(np.mean(v)) for k, v in sums.items()})
-    row["loss_critic_first_epoch"] = float(np.mean(first_epoch_critic))
-    row["loss_critic_last_epoch"] = float(np.mean(sums["loss_critic"][-len(first_epoch_critic):]))
-    row["loss_objective_first_epoch"] = float(np.mean(first_epoch_objective))
-    row["loss_objective_last_epoch"] = float(np.mean(epoch_objective))
-    row["advantage_std"] = float(data["advantage"].std())
-    row["value_target_mean"] = float(data["value_target"].mean())
-    row["action_std"] = float(models.action_scale.log_std.detach().exp().mean())
-    row["minibatches"] = adam_steps
-    row["adam_steps"] = adam_steps
-    row["epochs"] = epochs_done
-    row["kl_early_stop"] = int(stopped)
+    row.update(batch_metrics(models, data))
     row["sgd_units"] = traj.count
     row["padding_fraction"] = traj.padding_fraction(int(sgd.batch_size))
     row["gae_s"] = gae_s

@@ -26,10 +26,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections import defaultdict
 from typing import Any
 
-import numpy as np
 import torch
 from torchrl.modules import set_recurrent_mode
 
@@ -39,12 +37,11 @@ from srbm.registry import Registry
 from srbm.rl.grouped_update import grouped_update
 from srbm.rl.loss import explained_variance
 from srbm.rl.minibatch import make_minibatches
+from srbm.rl.update_epochs import batch_metrics, run_epochs
 
 UPDATE_ENGINES: Registry = Registry("update engine")
 UPDATE_ENGINES.register("grouped")(grouped_update)
 
-LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
-             "explained_variance")
 
 
 def recurrent():
@@ -100,52 +97,16 @@ def torchrl_update(models, loss, optim, batch, sgd) -> dict[str, Any]:
     row: dict[str, Any] = {"explained_variance_before": float(explained_variance(
         data["state_value"].reshape(-1), data["value_target"].reshape(-1)))}
     batches = make_minibatches(sgd.minibatch, data, batch_size=int(sgd.batch_size), seq_len=int(sgd.seq_len))
-    target_kl = None if sgd.target_kl is None else float(sgd.target_kl)
-    sums: dict[str, list[float]] = defaultdict(list)
-    first_epoch_critic: list[float] = []
-    first_epoch_objective: list[float] = []
-    epochs_done, adam_steps, stopped = 0, 0, False
-    epoch_objective: list[float] = []
-    for epoch in range(int(sgd.epochs)):
-        epoch_kl: list[float] = []
-        epoch_objective = []
-        for batch in batches.epoch():
-            with recurrent():
-                out = loss.module(batch)
-            total = sum(out[k] for k in ("loss_objective", "loss_critic", "loss_entropy") if k in out.keys())
-            total.backward()
-            norms = optim.step()
-            adam_steps += 1
-            for key in LOSS_KEYS:
-                if key in out.keys():
-                    sums[key].append(float(out[key].detach().mean()))
-            for name, value in norms.items():
-                sums[f"grad_norm_{name}"].append(value)
-            epoch_kl.append(float(out["kl_approx"]))
-            epoch_objective.append(float(out["loss_objective"].detach()))
-            if epoch == 0:
-                first_epoch_critic.append(float(out["loss_critic"].detach()))
-                first_epoch_objective.append(epoch_objective[-1])
-        epochs_done += 1
-        if target_kl is not None and float(np.mean(epoch_kl)) > target_kl:
-            stopped = True
-            break
-    with torch.no_grad():
-        models.obs_norm.update(data["observation"])
-    row.update({k: float(np.mean(v)) for k, v in sums.items()})
-    # the critic's fit within this iteration: first epoch vs last epoch (all minibatches)
-    row["loss_critic_first_epoch"] = float(np.mean(first_epoch_critic))
-    row["loss_critic_last_epoch"] = float(np.mean(sums["loss_critic"][-len(first_epoch_critic):]))
-    # the surrogate on the first epoch's minibatches and on the last's (data earlier epochs trained on)
-    row["loss_objective_first_epoch"] = float(np.mean(first_epoch_objective))
-    row["loss_objective_last_epoch"] = float(np.mean(epoch_objective))
-    row["advantage_std"] = float(data["advantage"].std())
-    row["value_target_mean"] = float(data["value_target"].mean())
-    row["action_std"] = float(models.action_scale.log_std.detach().exp().mean())
-    row["minibatches"] = adam_steps
-    row["adam_steps"] = adam_steps
-    row["epochs"] = epochs_done
-    row["kl_early_stop"] = int(stopped)
+
+    def step(minibatch):
+        with recurrent():
+            out = loss.module(minibatch)
+        total = sum(out[k] for k in ("loss_objective", "loss_critic", "loss_entropy") if k in out.keys())
+        total.backward()
+        return out
+
+    row.update(run_epochs(sgd, batches.epoch, step, optim))
+    row.update(batch_metrics(models, data))
     row["sgd_units"] = batches.count          # trajectories (or chunks) in the batch
     row["padding_fraction"] = batches.padding_fraction
     row["gae_s"] = gae_s

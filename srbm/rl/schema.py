@@ -129,6 +129,22 @@ class EvalConfig:
 
 
 @dataclass
+class StabilityConfig:
+    """The evaluation criterion of a stable gait (srbm/rl/stability.py): every `every_env_steps`
+    the deterministic policy runs `episodes` randomized episodes at each speed on the training
+    sim; stable once `consecutive` evaluations in a row have pooled survival >= `survival`."""
+
+    every_env_steps: int = 1_000_000   # 0: never
+    speeds: Optional[list[float]] = None   # null: `count` speeds evenly over the commanded range
+    count: int = 8
+    episodes: int = 5
+    steps: int = 250
+    survival: float = 0.95
+    consecutive: int = 2
+    at_start: bool = False          # also evaluate before the first iteration (a resumed arm's starting point)
+
+
+@dataclass
 class StableConfig:
     """When is a gait "stable" (paper fig. 7: the mean episode length at the maximum)."""
 
@@ -140,10 +156,11 @@ class StableConfig:
 class CompareConfig:
     """``task=compare`` (paper fig. 7): reference-based vs reference-free, same seeds and budget."""
 
-    rewards: list[str] = field(default_factory=lambda: ["reference", "reference_free"])
-    seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
-    # overrides each arm adds to its training command, after the command's own (reward -> list)
-    arm_overrides: dict[str, list[str]] = field(default_factory=dict)
+    # arm name -> the overrides that make it (after the command's own); conf/train/ppo.yaml lists the
+    # paper's three; an arm's `train.total_frames=` is its own cap
+    arms: dict[str, list[str]] = field(default_factory=dict)
+    baseline: str = "reference_free"   # the ratios are its steps to stable over each other arm's
+    seeds: list[int] = field(default_factory=lambda: [0])
     stable: StableConfig = field(default_factory=StableConfig)
 
 
@@ -172,6 +189,7 @@ class TrainConfig:
     progress: bool = True                   # progress bar with ETA (stderr)
     rerun: bool = True                      # per-iteration scalars to metrics.rrd
     eval: EvalConfig = field(default_factory=EvalConfig)
+    stability: StabilityConfig = field(default_factory=StabilityConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
 
 

@@ -59,7 +59,8 @@ import torch
 
 from srbm.errors import ConfigError
 from srbm.rl.ablation import ablate
-from srbm.rl.checkpoint import CHECKPOINT, CHECKPOINT_FORMAT, save_checkpoint
+from srbm.rl import stability
+from srbm.rl.checkpoint import CHECKPOINT, CHECKPOINT_FORMAT, published_state, save_checkpoint
 from srbm.rl.collector import batches as rollout_batches
 from srbm.rl.collector import env_factory, make_collector, robots, sync_weights, worker_seed
 from srbm.rl.eval_episodes import episode_env_configs
@@ -225,6 +226,20 @@ class Trainer:
         row.update({f"eval_{k}": float(result[k]) for k in keys if k in result})
         return row
 
+    def _stability_eval(self) -> dict[str, Any]:
+        """The evaluation criterion's run at this point (srbm.rl.stability): its row in
+        stability.csv, its policy file, and the columns for this iteration's metrics row."""
+        scfg = self.tcfg.stability
+        env = self.run_inputs.env
+        command_range = (env.get("command") or {}).get("speed_range") or self.provider.speed_range
+        speeds = stability.stability_speeds(scfg.speeds, int(scfg.count), tuple(command_range))
+        result = stability.evaluate_stability(self.models, self.episode_factory, speeds, int(scfg.episodes),
+                                              int(scfg.steps), seed=self.seed)
+        stability.append_row(self.out_dir, {"env_steps": self.env_steps, "iteration": self.iteration, **result})
+        save_checkpoint(self.out_dir / stability.DIR_NAME / f"env_steps_{self.env_steps:010d}.pt",
+                        published_state(self.checkpoint_state(), str(self.out_dir / CHECKPOINT)))
+        return {"stability_survival": result["survival"], "stability_mean_episode_length": result["mean_episode_length"]}
+
     # ------------------------------------------------------------------ the loop
     def run(self) -> dict[str, Any]:
         """Train to the budget (see the module docstring); the run's summary."""
@@ -244,9 +259,12 @@ class Trainer:
         consistent = True
         finished = False
         eval_every = int(tcfg.eval.every)
+        stability_every = int(tcfg.stability.every_env_steps)
         wall_base, wall_start = self.wall_time, time.perf_counter()   # wall time includes the start-up
         try:
             interrupts.install()
+            if bool(tcfg.stability.at_start):
+                self._stability_eval()
             if self.iteration < self.iterations:
                 interrupts.phase = "startup"   # deferred like an update: the workers must be shut down
                 collector = make_collector(tcfg.collector, self.factory, self.models,
@@ -274,6 +292,8 @@ class Trainer:
                 self.env_steps += self.frames_per_iteration
                 if eval_every > 0 and self.iteration % eval_every == 0 and self.iteration < self.iterations:
                     row.update(self._training_eval())
+                if stability.due(self.env_steps - self.frames_per_iteration, self.env_steps, stability_every):
+                    row.update(self._stability_eval())
                 t3 = time.perf_counter()
                 self.wall_time = wall_base + t3 - wall_start
                 # steps/s of training (collection + update); the evaluation's time is eval_s

@@ -1,13 +1,14 @@
-"""``task=compare`` (paper §VI-A, fig. 7): reference-based vs reference-free training, the same
-seeds, budget (``train.total_frames``) and everything else.
+"""``task=compare`` (paper §VI-A, fig. 7): the arms of ``train.compare.arms`` (the reference
+reward with the standing or the feed-forward action centre, the reference-free baseline), the
+same seeds, budget (``train.total_frames``, or an arm's own) and everything else.
 
-    python -m srbm task=compare train.total_frames=1433600
+    python -m srbm task=compare train.total_frames=20000000
     python -m srbm task=compare train.resume=<dir>          # skip finished runs, resume the others
 
-One training per (reward, seed) of ``train.compare`` runs as its own process (``python -m srbm
-task=train reward=R seed=S`` plus every override of this command, output in
-``<dir>/<R>_seed<S>/``; then ``train.compare.arm_overrides[R]``, what else that arm changes), one
-after the other; then :func:`srbm.rl.compare.aggregate` draws the curves and finds the steps to
+One training per (arm, seed) runs as its own process (``python -m srbm task=train seed=S`` plus
+every override of this command, then the arm's overrides, output in ``<dir>/<arm>_seed<S>/``),
+one after the other; a run directory that already holds a ``checkpoint.pt`` is resumed (copy a
+checkpoint there to continue an earlier run as an arm); then :func:`srbm.rl.compare.aggregate` draws the curves and finds the steps to
 a stable gait, and this command writes ``summary.json``. A signal to this process is passed on to
 the running training, which saves its checkpoint and stops; the next one never starts.
 """
@@ -27,22 +28,28 @@ from srbm.io import atomic_write_json
 from srbm.tasks import TASKS
 from srbm.tasks.rl_config import require_groups, rl_provider, rl_run
 
-DROPPED_KEYS = ("task", "reward", "seed", "train.resume", "resume", "hydra")
+DROPPED_KEYS = ("task", "seed", "train.resume", "resume", "hydra")
 
 
-def forwarded_overrides(overrides: list[str]) -> tuple[list[str], bool]:
-    """The command's overrides minus the ones each run sets itself; and whether ``reward`` was
-    added (``+reward=``) rather than overridden."""
-    kept, plus_reward = [], False
+def forwarded_overrides(overrides: list[str], arm: list[str] = ()) -> list[str]:
+    """The command's overrides minus the ones each run sets itself and the keys the arm sets."""
+    arm_keys = {item.split("=", 1)[0].lstrip("+~") for item in arm}
+    kept = []
     for item in overrides:
-        key = item.split("=", 1)[0]
-        bare = key.lstrip("+~")
-        if bare == "reward" and key.startswith("+"):
-            plus_reward = True
-        if bare in DROPPED_KEYS or bare.split(".")[0] == "hydra" or bare.startswith("hydra/"):
+        bare = item.split("=", 1)[0].lstrip("+~")
+        if bare in DROPPED_KEYS or bare in arm_keys or bare.split(".")[0] == "hydra" or bare.startswith("hydra/"):
             continue
         kept.append(item)
-    return kept, plus_reward
+    return kept
+
+
+def arm_budget(arm: list[str], budget: int) -> int:
+    """The arm's own ``train.total_frames=`` if it has one, else the command's."""
+    for item in arm:
+        key, _, value = item.partition("=")
+        if key.lstrip("+") == "train.total_frames":
+            return int(float(value))
+    return budget
 
 
 def _run_state(run_dir: Path, budget: int) -> str:
@@ -103,19 +110,18 @@ def compare(cfg: DictConfig, out_dir: Path, overrides: list[str]) -> dict[str, A
     resume = cfg.train.get("resume") or cfg.get("resume")
     root = Path(resume).expanduser() if resume else Path(out_dir)
     root.mkdir(parents=True, exist_ok=True)
-    overrides, plus_reward = forwarded_overrides(overrides)
     budget = int(cfg.train.total_frames)
+    arms = {name: [str(o) for o in items] for name, items in ccfg.arms.items()}
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    for reward in ccfg.rewards:
+    for name, arm in arms.items():
         for seed in ccfg.seeds:
-            run_dir = root / run_name(reward, seed)
-            state = _run_state(run_dir, budget)
+            run_dir = root / run_name(name, seed)
+            state = _run_state(run_dir, arm_budget(arm, budget))
             if state == "done":
                 print(f"srbm: compare: {run_dir.name} is finished", file=sys.stderr)
                 continue
-            cmd = [sys.executable, "-m", "srbm", *overrides, "task=train",
-                   f"{'+' if plus_reward else ''}reward={reward}", f"seed={int(seed)}", f"hydra.run.dir={run_dir}",
-                   *[str(o) for o in (ccfg.get("arm_overrides") or {}).get(reward, [])]]
+            cmd = [sys.executable, "-m", "srbm", *forwarded_overrides(overrides, arm), "task=train",
+                   f"seed={int(seed)}", f"hydra.run.dir={run_dir}", *arm]
             if state == "partial":
                 cmd.append(f"train.resume={run_dir}")
             print(f"srbm: compare: {'resuming' if state == 'partial' else 'starting'} {run_dir.name}",
@@ -126,12 +132,14 @@ def compare(cfg: DictConfig, out_dir: Path, overrides: list[str]) -> dict[str, A
             if code != 0:
                 raise NotConverged(f"training run {run_dir.name} failed (exit {code}); "
                                    f"command: {' '.join(cmd)}")
-    summary = aggregate(root, list(ccfg.rewards), list(ccfg.seeds), int(cfg.env.episode_steps),
-                        float(ccfg.stable.fraction), int(ccfg.stable.consecutive))
+    scfg = cfg.train.stability
+    summary = aggregate(root, list(arms), list(ccfg.seeds), int(cfg.env.episode_steps),
+                        float(ccfg.stable.fraction), int(ccfg.stable.consecutive), float(scfg.survival),
+                        int(scfg.consecutive), baseline=str(ccfg.baseline))
     summary["budget"] = budget
-    summary["budget_env_steps"] = budget
-    summary["arm_overrides"] = {r: list(v) for r, v in (ccfg.get("arm_overrides") or {}).items()}
-    summary["command_overrides"] = overrides
+    summary["budget_env_steps"] = {name: arm_budget(arm, budget) for name, arm in arms.items()}
+    summary["arm_overrides"] = arms
+    summary["command_overrides"] = forwarded_overrides(overrides)
     atomic_write_json(root / "summary.json", summary)
     return summary
 

@@ -11,33 +11,13 @@ tensors and plain data only, as every checkpoint here.
 
 from __future__ import annotations
 
-import datetime
 from pathlib import Path
-from typing import Any
 
 from omegaconf import DictConfig
 
 from srbm.errors import ConfigError
+from srbm.rl.checkpoint import published_state
 from srbm.tasks import TASKS
-
-TRAINING_ONLY = ("optimizer", "torch_rng", "metrics")
-
-
-def published_state(state: dict[str, Any], source: str) -> dict[str, Any]:
-    """``state`` without the keys only a resumed training needs, with a ``published`` record."""
-    out = {k: v for k, v in state.items() if k not in TRAINING_ONLY}
-    rows = state.get("metrics") or []
-    last = rows[-1] if rows else {}
-    out["published"] = {
-        "source": source,
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "iteration": state.get("iteration"),
-        "env_steps": state.get("env_steps"),
-        "wall_time_s": state.get("wall_time_s"),
-        "final_mean_episode_length": last.get("mean_episode_length"),
-    }
-    return out
-
 
 @TASKS.register("publish")
 def publish_task(cfg: DictConfig, out_dir: Path) -> dict:

@@ -1,17 +1,18 @@
-"""The paper's fig. 7: mean training episode length against environment steps, per reward arm
+"""The paper's fig. 7: mean training episode length against environment steps, per arm
 (``task=compare``, aggregated by :func:`srbm.rl.compare.aggregate`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-COLORS = {"reference": "tab:blue", "reference_free": "tab:orange"}
+COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:red", "tab:purple", "tab:brown")
 
 def plot_learning_curves(path: Path, curves, means, result, episode_steps: int) -> None:
     """Left: the paper's view (0 to the 250-step maximum). Right: the same curves zoomed to their
-    own range, so that arms far below the maximum can still be told apart. ``curves``: reward ->
-    seed -> columns of its metrics.csv; ``means``: reward -> (env_steps, mean length over seeds);
-    ``result``: the aggregate (its ``mean_curve_steps_to_stable`` per reward are marked)."""
+    own range, so that arms far below the maximum can still be told apart. ``curves``: arm ->
+    seed -> columns of its metrics.csv; ``means``: arm -> (env_steps, mean length over seeds);
+    ``result``: the aggregate (its ``mean_curve_steps_to_stable`` per arm are marked; the
+    baseline dashed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -20,18 +21,18 @@ def plot_learning_curves(path: Path, curves, means, result, episode_steps: int) 
     from srbm.viz.plots import save_figure
 
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 3.8), dpi=150)
-    styles = {"reference": "-", "reference_free": "--"}
+    baseline = result.get("baseline")
     for ax in axes:
-        for reward, runs in curves.items():
-            color = COLORS.get(reward)
+        for k, (reward, runs) in enumerate(curves.items()):
+            color = COLORS[k % len(COLORS)]
             for c in runs.values():
                 ax.plot(c["env_steps"], c["mean_episode_length"], color=color, alpha=0.3, linewidth=0.8)
             if reward in means:
                 steps, mean = means[reward]
                 label = reward.replace("_", "-")
-                ax.plot(steps, mean, color=color, linewidth=2.0, linestyle=styles.get(reward, "-"),
+                ax.plot(steps, mean, color=color, linewidth=2.0, linestyle="--" if reward == baseline else "-",
                         label=f"{label} (mean of {len(runs)})")
-                stable = result["rewards"][reward].get("mean_curve_steps_to_stable")
+                stable = result["arms"][reward].get("mean_curve_steps_to_stable")
                 if stable is not None:
                     ax.axvline(stable, color=color, linestyle=":", linewidth=1.2)
         ax.set_xlabel("environment steps")
