@@ -103,7 +103,8 @@ class FeedforwardTorques:
             contact = np.asarray(sample["contact"][g], bool)
             if contact.any():
                 tau, _ = self._statics.torques(sample["qpos"][g], sample["foot_force"][g], contact)
-                out[g] = np.clip(tau[self._order], -self.limit, self.limit)
+                # a knot whose statics has no finite solution gets no feed-forward torque
+                out[g] = np.clip(np.nan_to_num(tau[self._order], nan=0.0), -self.limit, self.limit)
         if len(self._per_ref) > 64:
             self._per_ref.clear()
             self._stacked = None

@@ -27,6 +27,22 @@ import numpy as np
 from srbm.fullbody.model import Kinematics
 
 
+def least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``argmin |a x - b|`` by LAPACK's SVD (``rcond`` 1e-9); where that SVD does not converge
+    (LAPACK's gelsd fails on rare finite matrices: seen once in 10^6 training steps), by the
+    regularized normal equations, whose solution differs only in the null space of ``a``, which
+    holds no motor component (see the module docstring)."""
+    try:
+        x, *_ = np.linalg.lstsq(a, b, rcond=1e-9)
+        return x
+    except np.linalg.LinAlgError:
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+            return np.full(a.shape[1], np.nan)
+        normal = a.T @ a
+        ridge = 1e-12 * max(float(np.trace(normal)), 1e-300)
+        return np.linalg.solve(normal + ridge * np.eye(a.shape[1]), a.T @ b)
+
+
 class Statics:
     def __init__(self, kin: Kinematics) -> None:
         self.kin = kin
@@ -45,7 +61,7 @@ class Statics:
         for f in np.flatnonzero(contact):
             rhs -= kin.site_jacobian(kin.foot_sites[f]).T @ forces[f]
         a = np.hstack([self._b, self._s, j_eq[:, legs].T])
-        x, *_ = np.linalg.lstsq(a, rhs[legs], rcond=1e-9)
+        x = least_squares(a, rhs[legs])
         residual = float(np.max(np.abs(a @ x - rhs[legs]))) if legs.size else 0.0
         return x[:self._b.shape[1]], residual
 
