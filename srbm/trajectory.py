@@ -148,24 +148,24 @@ class Trajectory:
 
     # ------------------------------------------------------------------ sampling
     def sample(self, time: float | np.ndarray) -> dict[str, np.ndarray]:
-        """State, feet and forces at any time(s) in [t0, t_end], consistent with the knots."""
+        """State, feet and forces at any time(s) in [t0, t_end], consistent with the knots
+        (vectorized over the times)."""
         times = np.atleast_1d(np.asarray(time, dtype=float))
-        out = {name: [] for name in ("p", "q", "v", "w", "contact", "foot_pos", "foot_force")}
-        out["mode_index"] = []
+        brackets = [self._bracket(tau) for tau in times]
+        i = np.array([b[0] for b in brackets], dtype=int)
+        j = np.array([b[1] for b in brackets], dtype=int)
+        s = np.array([b[2] for b in brackets], dtype=float)
+        result: dict[str, np.ndarray] = {}
+        for name in ("p", "v", "w", "foot_pos", "foot_force"):
+            arr = getattr(self, name)
+            w = s.reshape(-1, *([1] * (arr.ndim - 1)))
+            result[name] = (1 - w) * arr[i] + w * arr[j]
         if self.qpos is not None:
-            out["qpos"], out["qvel"] = [], []
-        for tau in times:
-            i, j, s = self._bracket(tau)
-            for name in ("p", "v", "w", "foot_pos", "foot_force"):
-                arr = getattr(self, name)
-                out[name].append((1 - s) * arr[i] + s * arr[j])
-            if self.qpos is not None:
-                out["qpos"].append(interpolate_qpos(self.qpos[i], self.qpos[j], s, self.qpos_quat))
-                out["qvel"].append((1 - s) * self.qvel[i] + s * self.qvel[j])
-            out["q"].append(rotations.slerp(self.q[i], self.q[j], s))
-            out["contact"].append(self.contact[j] if s > 0.5 else self.contact[i])
-            out["mode_index"].append(self.mode_index[i])
-        result = {k: np.asarray(v) for k, v in out.items()}
+            result["qpos"] = interpolate_qpos(self.qpos[i], self.qpos[j], s, self.qpos_quat)
+            result["qvel"] = (1 - s[:, None]) * self.qvel[i] + s[:, None] * self.qvel[j]
+        result["q"] = rotations.slerp(self.q[i], self.q[j], s)
+        result["contact"] = np.where((s > 0.5)[:, None], self.contact[j], self.contact[i])
+        result["mode_index"] = self.mode_index[i]
         if np.ndim(time) == 0:
             result = {k: v[0] for k, v in result.items()}
         return result
@@ -225,7 +225,9 @@ def interpolate_qpos(a: np.ndarray, b: np.ndarray, s: float, quat_starts) -> np.
     slerp (vectorized over leading axes, e.g. all knots of a trajectory at once)."""
     a = np.asarray(a, float)
     b = np.asarray(b, float)
-    out = (1 - s) * a + s * b
+    s = np.asarray(s, float)                 # a scalar, or one fraction per leading row
+    w = s[..., None] if s.ndim else s
+    out = (1 - w) * a + w * b
     for i in np.asarray(quat_starts if quat_starts is not None else (), dtype=int):
         out[..., i:i + 4] = rotations.slerp(a[..., i:i + 4], b[..., i:i + 4], s)
     return out

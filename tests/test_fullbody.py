@@ -216,6 +216,26 @@ def test_torques_match_a_virtual_work_check(motions, retargeter):
         assert work_motors == pytest.approx(-work_forces, rel=1e-6, abs=1e-9)
 
 
+def test_torques_where_lapacks_svd_fails_are_the_same_motor_torques(motions, retargeter, monkeypatch):
+    """The fallback of srbm.fullbody.statics.least_squares (regularized normal equations, used
+    where LAPACK's SVD does not converge) gives the motor torques of the SVD solution."""
+    from srbm.fullbody import statics as statics_module
+
+    tr, motion = motions["run"]
+    statics = statics_module.Statics(retargeter.kin)
+    k = int(np.argmax(tr.foot_force[:, :, 2].sum(axis=1)))
+    tau, _ = statics.torques(motion.qpos[k], tr.foot_force[k], tr.contact[k])
+
+    def no_convergence(*args, **kwargs):
+        raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
+
+    monkeypatch.setattr(statics_module.np.linalg, "lstsq", no_convergence)
+    fallback, residual = statics.torques(motion.qpos[k], tr.foot_force[k], tr.contact[k])
+    assert np.max(np.abs(fallback - tau)) <= 1e-6 * np.max(np.abs(tau)) and residual < 1e-6
+    nan_forces = np.full_like(tr.foot_force[k], np.nan)
+    assert np.all(np.isnan(statics.torques(motion.qpos[k], nan_forces, tr.contact[k])[0]))
+
+
 def test_broken_loops_and_joint_ranges_are_caught(motions, model):
     tr, motion = motions["run"]
     from srbm.cassie_model import STANDING_QPOS_35
