@@ -51,7 +51,7 @@ def test_the_issues_two_commands_exit_2_in_one_line_within_seconds(tmp_path, ove
     took = time.perf_counter() - start
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 2 and len(lines) == 1 and words in lines[0], proc.stderr
-    assert "Traceback" not in proc.stderr and took < 30, took
+    assert "Traceback" not in proc.stderr and took < 10, took     # the issue: within 10 s
 
 
 class TimeLimit(Exception):
@@ -70,12 +70,13 @@ FUZZ_VALUES = ["0", "-1", "nan", "-0.1", "[]", "[nan]", "1.5", "abc", "null"]
 
 
 def test_fuzz_rl_fields_are_refused_in_seconds_or_run_tiny(tmp_path, compose, capsys, tiny_rl_library, monkeypatch):
-    """Random train fields x bad values on task=train, rollout and eval: a one-line config error
+    """Random train fields x bad values on task=train, rollout, eval and publish: a one-line error
     within 20 s, Hydra's refusal, or (a value that means something) a tiny run that succeeds."""
     monkeypatch.chdir(tmp_path)
     rng = np.random.default_rng(25)
     fields = [f for f in TRAIN]
-    tasks = {"train": TINY_TRAIN, "rollout": ["env.episode_steps=3"], "eval": [*TINY_TRAIN, "checkpoint=missing.pt"]}
+    tasks = {"train": TINY_TRAIN, "rollout": ["env.episode_steps=3"], "eval": [*TINY_TRAIN, "checkpoint=missing.pt"],
+             "publish": ["checkpoint=missing.pt", "out=published.pt"]}
     outcomes = {}
     previous = signal.signal(signal.SIGALRM, _alarm)
     try:

@@ -16,12 +16,11 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from srbm.errors import ConfigError
-from srbm.rl.checkpoint import published_state
 from srbm.tasks import TASKS
 
 @TASKS.register("publish")
 def publish_task(cfg: DictConfig, out_dir: Path) -> dict:
-    from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
+    from srbm.rl.checkpoint import load_checkpoint, published_state, resolve_checkpoint, save_checkpoint
 
     if not cfg.get("checkpoint") or not cfg.get("out"):
         raise ConfigError("task=publish needs checkpoint=RUN_DIR_OR_FILE and out=FILE.pt")

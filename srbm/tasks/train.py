@@ -23,10 +23,11 @@ from srbm.tasks.rl_config import require_groups, rl_provider, rl_run
 @TASKS.register("train")
 def train_task(cfg: DictConfig, out_dir: Path) -> dict:
     require_groups(cfg, "train", "train", "env", "reward", "randomization")
+    run = rl_run(cfg)
+    provider = rl_provider(cfg, run)     # the config's values are checked first, before torch is imported
     from srbm.rl.trainer import Trainer
 
-    run = rl_run(cfg)
-    summary = Trainer(run, out_dir, rl_provider(cfg, run)).run()
+    summary = Trainer(run, out_dir, provider).run()
     atomic_write_json(Path(out_dir) / "summary.json", summary)
 
     def num(value, fmt):
