@@ -236,6 +236,27 @@ def test_torques_where_lapacks_svd_fails_are_the_same_motor_torques(motions, ret
     assert np.all(np.isnan(statics.torques(motion.qpos[k], nan_forces, tr.contact[k])[0]))
 
 
+def test_batched_motor_torques_are_the_per_knot_torques(motions, retargeter):
+    """Statics.motor_torques (all knots in one regularized, refined solve: the feed-forward
+    tables) gives every stance knot's motor torques of Statics.torques (one SVD per knot) to
+    rounding, and a batch holding a non-finite knot falls back to knot-by-knot solves."""
+    from srbm.fullbody.statics import Statics
+
+    statics = Statics(retargeter.kin)
+    for name in ("run", "spin"):
+        tr, motion = motions[name]
+        stance = np.flatnonzero(tr.contact.any(axis=1))
+        batched = statics.motor_torques(motion.qpos[stance], tr.foot_force[stance], tr.contact[stance])
+        single = np.stack([statics.torques(motion.qpos[k], tr.foot_force[k], tr.contact[k])[0] for k in stance])
+        assert batched.shape == single.shape and np.max(np.abs(single)) > 10          # N m: real loads
+        assert np.max(np.abs(batched - single)) < 1e-9, name
+    forces = tr.foot_force[stance].copy()
+    forces[1] = np.nan
+    broken = statics.motor_torques(motion.qpos[stance], forces, tr.contact[stance])
+    assert np.all(np.isnan(broken[1])) and np.max(np.abs(broken[[0, 2]] - single[[0, 2]])) < 1e-9
+    assert statics.motor_torques(motion.qpos[:0], tr.foot_force[:0], tr.contact[:0]).shape == (0, single.shape[1])
+
+
 def test_broken_loops_and_joint_ranges_are_caught(motions, model):
     tr, motion = motions["run"]
     from srbm.cassie_model import STANDING_QPOS_35

@@ -99,12 +99,12 @@ class FeedforwardTorques:
         times[-1] = 0.0                                    # phase 1 is phase 0 of the next loop
         sample = ref.at(times)
         out = np.zeros((times.size, self._order.size))
-        for g in range(times.size):
-            contact = np.asarray(sample["contact"][g], bool)
-            if contact.any():
-                tau, _ = self._statics.torques(sample["qpos"][g], sample["foot_force"][g], contact)
-                # a knot whose statics has no finite solution gets no feed-forward torque
-                out[g] = np.clip(np.nan_to_num(tau[self._order], nan=0.0), -self.limit, self.limit)
+        contact = np.asarray(sample["contact"], bool)
+        stance = np.flatnonzero(contact.any(axis=1))
+        tau = self._statics.motor_torques(np.asarray(sample["qpos"])[stance], np.asarray(sample["foot_force"])[stance],
+                                          contact[stance])
+        # a knot whose statics has no finite solution gets no feed-forward torque
+        out[stance] = np.clip(np.nan_to_num(tau[:, self._order], nan=0.0), -self.limit, self.limit)
         if len(self._per_ref) > 64:
             self._per_ref.clear()
             self._stacked = None

@@ -109,6 +109,8 @@ class BatchedCassie:
         self._foot_of_geom = np.full(model.ngeom, -1, dtype=int)
         for f, geoms in enumerate(layout.foot_geoms):
             self._foot_of_geom[geoms] = f
+        self._foot_of_geom_list = self._foot_of_geom.tolist()
+        self._body_of_geom_list = model.geom_bodyid.tolist()   # randomization changes no geom's body
         self.body_id = {model.body(b).name: b for b in range(model.nbody)}
         self._sel = np.concatenate([[layout.pelvis_body], layout.foot_body])
         self._act = layout.motor_actuator
@@ -217,11 +219,39 @@ class BatchedCassie:
         return qpos
 
     # ------------------------------------------------------------------ reading
+    def _read_contacts(self, i: int, m, d, ncon: int) -> None:
+        """Robot ``i``'s floor contacts: which bodies touch the floor, and the net force of the
+        floor on each foot (world frame). A robot has a few contacts, so this is scalar Python
+        (numpy calls on arrays of 1-4 rows cost more than the work)."""
+        floor = self.layout.floor_geom
+        foot_of_geom = self._foot_of_geom_list
+        body_of_geom = self._body_of_geom_list
+        contact = d.contact
+        touching = []
+        for k, (g1, g2) in enumerate(contact.geom[:ncon].tolist()):
+            if g1 == floor:
+                other, sign = g2, 1.0
+            elif g2 == floor:
+                other, sign = g1, -1.0
+            else:
+                continue
+            self._floor_contact[i, body_of_geom[other]] = True
+            foot = foot_of_geom[other]
+            if foot >= 0:
+                touching.append((k, foot, sign))
+        if touching:
+            f = self._force
+            frames = contact.frame[:ncon]
+            for k, foot, sign in touching:
+                mujoco.mj_contactForce(m, d, k, f)
+                # contact frame rows: normal (geom1 -> geom2), tangents; f acts on geom2
+                world = frames[k].reshape(3, 3).T @ f[:3]
+                self._foot_grf[i, foot] += world if sign > 0 else -world
+
     def read(self) -> StepState:
         lay = self.layout
         sel = self._sel
         pelvis = lay.pelvis_body
-        floor = lay.floor_geom
         self._foot_grf[:] = 0.0
         self._floor_contact[:] = False
         for i in range(self.num):
@@ -237,21 +267,7 @@ class BatchedCassie:
             self._angmom[i] = d.subtree_angmom[pelvis]
             ncon = d.ncon
             if ncon:
-                geoms = d.contact.geom[:ncon]
-                first_is_floor = geoms[:, 0] == floor
-                with_floor = first_is_floor | (geoms[:, 1] == floor)
-                other = np.where(first_is_floor, geoms[:, 1], geoms[:, 0])
-                self._floor_contact[i, m.geom_bodyid[other[with_floor]]] = True
-                feet = np.where(with_floor, self._foot_of_geom[other], -1)
-                f = self._force
-                touching = np.flatnonzero(feet >= 0)
-                if touching.size:
-                    frames = d.contact.frame[:ncon]
-                    for k in touching:
-                        mujoco.mj_contactForce(m, d, int(k), f)
-                        # contact frame rows: normal (geom1 -> geom2), tangents; f acts on geom2
-                        world = frames[k].reshape(3, 3).T @ f[:3]
-                        self._foot_grf[i, feet[k]] += world if first_is_floor[k] else -world
+                self._read_contacts(i, m, d, ncon)
         n = self.num
         xpos, xquat = self._xpos[:, sel], self._xquat[:, sel]
         rot = self._xmat[:, sel].reshape(n, 3, 3, 3)
@@ -259,15 +275,27 @@ class BatchedCassie:
         foot_rot = rot[:, 1:]
         foot_pos = xpos[:, 1:] + np.einsum("nfij,j->nfi", foot_rot, self.foot_point)
         rel = foot_pos - self._com[:, None, :]
-        foot_vel = cvel[:, :, 3:] + np.cross(cvel[:, :, :3], rel)
+        foot_vel = cvel[:, :, 3:] + _cross(cvel[:, :, :3], rel)
         return StepState(
             qpos=self._qpos.copy(), qvel=self._qvel.copy(),
             pelvis_pos=xpos[:, 0], pelvis_quat=quat.canonical(xquat[:, 0]),
             pelvis_rot=rot[:, 0], pelvis_angvel=self._qvel[:, lay.pelvis_dof_ang].copy(),
             com=self._com.copy(), com_vel=self._comvel.copy(), angmom=self._angmom.copy(),
             foot_pos=foot_pos, foot_vel=foot_vel, foot_quat=xquat[:, 1:],
-            foot_force=np.linalg.norm(self._foot_grf, axis=-1), foot_grf=self._foot_grf.copy(),
+            foot_force=np.sqrt((self._foot_grf * self._foot_grf).sum(axis=-1)), foot_grf=self._foot_grf.copy(),
             foot_height=foot_pos[..., 2] - self.rest_offset,
             floor_contact=self._floor_contact.copy(),
             joint_dof=lay.joint_dof, foot_quat_nominal=self.foot_quat_nominal, body_id=self.body_id,
         )
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` over the last axis (3), the same products without its overhead on
+    small arrays."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out

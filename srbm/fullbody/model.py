@@ -19,7 +19,7 @@ PELVIS_BODY = "cassie-pelvis"
 FOOT_SITES = ("left-foot-pt", "right-foot-pt")
 FOOT_BODIES = ("left-foot", "right-foot")
 SPRING_JOINTS = ("left-shin", "left-heel-spring", "right-shin", "right-heel-spring")
-EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
+EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)   # an int: comparing an array to the enum is ~10x slower
 
 
 def _id(model, kind, name: str) -> int:

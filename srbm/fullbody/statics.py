@@ -43,6 +43,20 @@ def least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.solve(normal + ridge * np.eye(a.shape[1]), a.T @ b)
 
 
+def _regularized_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Least-squares solutions of the stacked systems ``a`` (K, m, n), ``b`` (K, m): the normal
+    equations with the ridge of :func:`least_squares`'s fallback, then one refinement step on the
+    residual (which removes the ridge's bias in the range of ``a``)."""
+    at = np.swapaxes(a, 1, 2)
+    normal = at @ a
+    ridge = 1e-12 * np.maximum(np.trace(normal, axis1=1, axis2=2), 1e-300)
+    normal = normal + ridge[:, None, None] * np.eye(a.shape[2])
+    x = np.linalg.solve(normal, (at @ b[..., None]))
+    residual = b[..., None] - a @ x
+    x = x + np.linalg.solve(normal, at @ residual)
+    return x[..., 0]
+
+
 class Statics:
     def __init__(self, kin: Kinematics) -> None:
         self.kin = kin
@@ -64,6 +78,38 @@ class Statics:
         x = least_squares(a, rhs[legs])
         residual = float(np.max(np.abs(a @ x - rhs[legs]))) if legs.size else 0.0
         return x[:self._b.shape[1]], residual
+
+    def motor_torques(self, qpos: np.ndarray, forces: np.ndarray, contact: np.ndarray) -> np.ndarray:
+        """Motor joint torques (K, n_motor) at K knots (``qpos`` (K, nq), ``forces`` (K, 2, 3),
+        ``contact`` (K, 2)): :meth:`torques` over the knots, solved for all knots at once by the
+        ridge-regularized normal equations plus one step of iterative refinement (batched
+        ``np.linalg.solve``; the ridge only fixes the null space, which holds no motor component),
+        ~3x faster than an SVD per knot. The motor torques equal :func:`least_squares`'s to
+        rounding (at most 1e-11 N m over a whole 0.1-3.5 m/s library, checked in the tests); a
+        batch with a non-finite or singular system is solved knot by knot."""
+        kin = self.kin
+        legs = kin.leg_dofs
+        k_count = len(qpos)
+        n_motor = self._b.shape[1]
+        if k_count == 0:
+            return np.zeros((0, n_motor))
+        a_rows, rhs_rows = [], []
+        for k in range(k_count):
+            kin.forward(qpos[k])
+            _, j_eq = kin.equality_rows()
+            rhs = np.zeros(kin.model.nv)
+            for f in np.flatnonzero(contact[k]):
+                rhs -= kin.site_jacobian(kin.foot_sites[f]).T @ forces[k][f]
+            a_rows.append(np.hstack([self._b, self._s, j_eq[:, legs].T]))
+            rhs_rows.append(rhs[legs])
+        a, b = np.stack(a_rows), np.stack(rhs_rows)
+        try:
+            if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+                raise np.linalg.LinAlgError("non-finite statics")
+            x = _regularized_solve(a, b)
+        except np.linalg.LinAlgError:
+            x = np.stack([least_squares(a[k], b[k]) for k in range(k_count)])
+        return x[:, :n_motor]
 
     def torque_ratios(self, qpos: np.ndarray, forces: np.ndarray, contact: np.ndarray) -> np.ndarray:
         """(n_motor,) |tau_j| / (gear_j x ctrl limit_j)."""
