@@ -306,7 +306,7 @@ TRAIN_ANY_VALUE: dict[str, str] = {
     "name": "a label", "model.obs_norm": "on or off", "model.learn_std": "on or off",
     "loss.normalize_advantage": "on or off", "sgd.parallel_networks": "on or off",
     "progress": "on or off", "rerun": "on or off", "eval.randomize": "on or off", "eval.record": "on or off",
-    "stability.at_start": "on or off",
+    "stability.at_start": "on or off", "collector.critic_in_collection": "on or off",
     "resume": "a path, checked when loaded (exit 5)", "init_from": "a path, checked when loaded (exit 5)",
     "compare.baseline": "the name of an arm (check_train)",
 }

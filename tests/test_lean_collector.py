@@ -60,11 +60,11 @@ def _torchrl_batches(factory, models, seed: int, n: int):
     return out
 
 
-def _lean_batches(factory, models, seed: int, n: int):
+def _lean_batches(factory, models, seed: int, n: int, step_critic: bool = True):
     from srbm.rl.lean_collector import Rollout, allocate, join
 
     env = factory(num_envs=ROBOTS, seed=seed, seed_torch=False).base_env
-    rollout = Rollout(env, models, seed)
+    rollout = Rollout(env, models, seed, step_critic)
     buf = allocate(ROBOTS, STEPS, 44, 10, env.rewards.names, rollout.state_shapes())
     out = []
     for _ in range(n):
@@ -93,6 +93,27 @@ def test_lean_rollout_gives_the_torchrl_collectors_steps(setup):
             torch.testing.assert_close(state, o[key][:, 0], atol=1e-5, rtol=0, msg=key)
     assert ended >= ROBOTS, "the test needs episodes that end and reset inside the batches"
     assert n.initial_state["actor_h"].abs().sum() > 0, "the second batch must resume carried states"
+
+
+def test_the_critic_state_from_the_batch_is_the_stepped_critics(setup):
+    """With train.collector.critic_in_collection=false the workers do not step the critic; the
+    trainer computes its state at each batch's end from the batch (srbm.rl.grouped_update.
+    final_states). That state equals the one a stepping worker carries into the next batch
+    (1e-5 absolute), and a worker that does not step the critic collects the same steps."""
+    from srbm.rl.grouped_update import final_states
+
+    cfg, factory, models = setup
+    stepped = _lean_batches(factory, models, seed=11, n=2)
+    unstepped = _lean_batches(factory, models, seed=11, n=2, step_critic=False)
+    states = final_states(models.critic_core, models.obs_norm, stepped[0])
+    for key in models.critic_core.state_keys:
+        torch.testing.assert_close(states[key], stepped[1].initial_state[key], atol=1e-5, rtol=0, msg=key)
+        assert torch.count_nonzero(unstepped[1].initial_state[key]) == 0     # left to the trainer
+    assert states["critic_h"].abs().sum() > 0, "some trajectory must cross into the second batch"
+    assert stepped[0].data["is_init"][:, 1:].any(), "some episode must end inside the first batch"
+    for a, b in zip(stepped, unstepped):
+        for key in ("observation", "action", "action_log_prob", ("next", "reward"), "is_init"):
+            assert torch.equal(a.data[key], b.data[key]), key
 
 
 class RecordingOptimizer:

@@ -90,12 +90,13 @@ def _field(cfg, name: str):
 
 @COLLECTORS.register("lean")
 def lean(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
-         workers: int = 2, envs_per_worker: int = 16):
+         workers: int = 2, envs_per_worker: int = 16, critic_in_collection: bool = False):
     """``workers`` processes of ``envs_per_worker`` robots without tensordicts in the loop."""
     from srbm.rl.lean_collector import LeanCollector
 
     return LeanCollector(env_factory, copy.deepcopy(models), frames_per_batch,
-                         [worker_seed(seed, w) for w in range(int(workers))], envs_per_worker=int(envs_per_worker))
+                         [worker_seed(seed, w) for w in range(int(workers))], envs_per_worker=int(envs_per_worker),
+                         step_critic=bool(critic_in_collection))
 
 
 def _worker_init() -> None:
@@ -105,8 +106,9 @@ def _worker_init() -> None:
 
 @COLLECTORS.register("multi_sync")
 def multi_sync(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
-               workers: int = 2, envs_per_worker: int = 16):
-    """``workers`` processes of ``envs_per_worker`` robots; ``env_factory(num_envs=, seed=)``."""
+               workers: int = 2, envs_per_worker: int = 16, critic_in_collection: bool = True):
+    """``workers`` processes of ``envs_per_worker`` robots; ``env_factory(num_envs=, seed=)``.
+    ``critic_in_collection`` is ignored: TorchRL's collectors run the whole collect policy."""
     from torchrl.collectors import MultiSyncCollector
 
     workers = int(workers)
@@ -121,8 +123,9 @@ def multi_sync(env_factory: Callable[..., Any], models, frames_per_batch: int, s
 
 @COLLECTORS.register("single")
 def single(env_factory: Callable[..., Any], models, frames_per_batch: int, seed: int, *,
-           workers: int = 1, envs_per_worker: int = 16):
-    """One env of ``workers * envs_per_worker`` robots in this process."""
+           workers: int = 1, envs_per_worker: int = 16, critic_in_collection: bool = True):
+    """One env of ``workers * envs_per_worker`` robots in this process (``critic_in_collection``
+    ignored, as for ``multi_sync``)."""
     from torchrl.collectors import Collector
 
     env = env_factory(num_envs=int(workers) * int(envs_per_worker), seed=worker_seed(seed, 0), seed_torch=False)
@@ -145,6 +148,17 @@ def batches(collector, models):
     keys = [k for core in (models.actor_core, models.critic_core) for k in core.state_keys]
     for batch in collector:
         yield batch if isinstance(batch, RolloutBatch) else from_torchrl(batch, keys)
+
+
+def carry_states(collector, models, batch) -> None:
+    """Hand a collector that does not step the critic the critic's state at the end of ``batch``
+    (where the next batch continues a trajectory), from the critic that collected it: call it
+    after the batch arrives and before the update changes the critic."""
+    if getattr(collector, "steps_critic", True) or not models.critic_core.recurrent:
+        return
+    from srbm.rl.grouped_update import final_states
+
+    collector.set_initial_states(final_states(models.critic_core, models.obs_norm, batch))
 
 
 def sync_weights(collector, models) -> None:

@@ -131,6 +131,37 @@ def values_and_next(models, data: TensorDict, traj: Trajectories) -> tuple[torch
     return value, nxt
 
 
+@torch.no_grad()
+def final_states(core, norm, batch: RolloutBatch) -> dict[str, torch.Tensor]:
+    """``core``'s recurrent state after each robot's last step of ``batch`` (``"<net>_h"`` /
+    ``"<net>_c"``, (robots, layers, hidden)): the state a collector stepping ``core`` would carry
+    into the next batch. Each robot's last trajectory is run from its initial state (the batch's,
+    where it began in an earlier batch; zeros otherwise) as one packed sequence; zeros where the
+    robot's episode ended at the last step (the next batch starts it afresh)."""
+    data = batch.data
+    is_init = data.get("is_init")
+    robots, steps = is_init.shape[:2]
+    rows, starts, lengths = trajectory_spans(is_init)
+    last = np.flatnonzero(starts + lengths == steps)          # one per robot, row-major
+    rows, starts, lengths = (torch.as_tensor(a[last], dtype=torch.long) for a in (rows, starts, lengths))
+    carried = (starts == 0) & ~is_init.reshape(robots, steps)[rows, 0].bool()
+    h0, c0 = (torch.where(carried[:, None, None], batch.initial_state[key][rows], 0.0).transpose(0, 1).contiguous()
+              for key in core.state_keys)
+    offset = torch.arange(int(lengths.max()))
+    times = starts[:, None] + torch.minimum(offset[None, :], lengths[:, None] - 1)
+    x = norm(data.get("observation")[rows[:, None], times])
+    packed = torch.nn.utils.rnn.pack_padded_sequence(x, lengths, batch_first=True, enforce_sorted=False)
+    _, (h, c) = core.lstm(packed, (h0, c0))
+    ended = data.get(("next", "done")).reshape(robots, steps)[rows, -1].bool()
+    out = {}
+    for key, state in zip(core.state_keys, (h, c)):
+        state = torch.where(ended[None, :, None], 0.0, state).transpose(0, 1)
+        full = torch.zeros(robots, *state.shape[1:])
+        full[rows] = state
+        out[key] = full
+    return out
+
+
 class _Pass:
     """The actor's and the critic's halves of one minibatch step."""
 

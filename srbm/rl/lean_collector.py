@@ -4,13 +4,19 @@ policy's plain torch modules, with no tensordict in the loop.
 Each of ``workers`` processes builds the same batched environment as TorchRL's collectors would
 (``env_factory(num_envs=envs_per_worker, seed=worker_seed(seed, w))``, its base
 :class:`~srbm.env.cassie_env.CassieEnv`) and a copy of the networks. Per policy step it calls
-the observation normaliser, :meth:`~srbm.rl.models.NetworkCore.step` of the actor and of a
-recurrent critic (whose state the update resumes from in the next batch), samples the action
-from the actor's distribution, and calls :meth:`CassieEnv.step_arrays`; robots whose episode
+the observation normaliser and :meth:`~srbm.rl.models.NetworkCore.step` of the actor, samples
+the action from the actor's distribution, and calls :meth:`CassieEnv.step_arrays`; robots whose episode
 ended are reset with :meth:`CassieEnv.reset_arrays` and their recurrent states zeroed, as
 TorchRL's ``step_and_maybe_reset`` with ``InitTracker``, ``StepCounter``, ``RewardSum`` and the
 state primers does. Steps are written into shared-memory buffers; the trainer's process joins
 them into one :class:`~srbm.rl.batch.RolloutBatch`.
+
+The critic: the values are the update's (it runs the critic over whole trajectories for GAE), so
+only a recurrent critic's state where a trajectory crosses into the next batch is needed here.
+By default (``train.collector.critic_in_collection=false``) the trainer computes it from the
+batch with the critic that collected it (:func:`srbm.rl.collector.carry_states`) and writes it
+into the buffers (:meth:`LeanCollector.set_initial_states`); with ``true`` the workers step the
+critic beside the actor, as TorchRL's collectors do.
 
 Weights: :meth:`LeanCollector.update_policy_weights_` copies the networks' parameters and
 buffers (the normaliser's statistics too) into shared memory; each worker loads them before it
@@ -78,7 +84,7 @@ def shared_weights(models) -> dict[str, dict[str, torch.Tensor]]:
 class Rollout:
     """One worker's robots, networks and episode bookkeeping between batches."""
 
-    def __init__(self, env, models, seed: int) -> None:
+    def __init__(self, env, models, seed: int, step_critic: bool = True) -> None:
         torch.manual_seed(int(seed))
         self.env = env
         self.models = models
@@ -90,7 +96,10 @@ class Rollout:
         self.step_count = np.zeros(n, np.int64)
         self.episode_reward = np.zeros(n, np.float32)
         self.cores = [c for c in (models.actor_core, models.critic_core) if c.recurrent]
-        self.states = {c.name: c.zero_state(n) for c in self.cores}
+        # the networks stepped here; a critic that is not has its batch-start state written into
+        # the buffer by the trainer (LeanCollector.set_initial_states)
+        self.stepped = [c for c in self.cores if step_critic or c is not models.critic_core]
+        self.states = {c.name: c.zero_state(n) for c in self.stepped}
 
     def state_shapes(self) -> dict[str, tuple[int, int]]:
         return {key: (c.lstm.num_layers, c.lstm.hidden_size) for c in self.cores for key in c.state_keys}
@@ -98,7 +107,7 @@ class Rollout:
     @torch.no_grad()
     def collect(self, buf: dict[str, torch.Tensor], steps: int, explore: bool = True) -> None:
         models, env = self.models, self.env
-        for core in self.cores:
+        for core in self.stepped:
             for key, s in zip(core.state_keys, self.states[core.name]):
                 buf[f"state/{key}"].copy_(s.transpose(0, 1))
         obs_b, init_b = buf["observation"].numpy(), buf["is_init"].numpy()
@@ -107,7 +116,7 @@ class Rollout:
         outs = {k: buf[f"next/{k}"].numpy() for k in ENV_OUTPUTS}
         count_b, ret_b = buf["next/step_count"].numpy(), buf["next/episode_reward"].numpy()
         terms_b = {name: buf[f"next/reward_terms/{name}"].numpy() for name in env.rewards.names}
-        critic = models.critic_core if models.critic_core.recurrent else None
+        critic = models.critic_core if models.critic_core in self.stepped else None
         for t in range(int(steps)):
             obs_b[:, t] = self.obs
             init_b[:, t, 0] = self.is_init
@@ -138,18 +147,19 @@ class Rollout:
                 self.obs = np.where(done[:, None], reset["observation"], self.obs)
                 self.step_count[done] = 0
                 self.episode_reward[done] = 0.0
-                for core in self.cores:
+                for core in self.stepped:
                     self.states[core.name] = tuple(torch.where(torch.from_numpy(done)[None, :, None],
                                                                torch.zeros_like(s), s)
                                                    for s in self.states[core.name])
 
 
-def _worker(conn, env_factory: bytes, num_envs: int, seed: int, models, weights, steps: int) -> None:
+def _worker(conn, env_factory: bytes, num_envs: int, seed: int, models, weights, steps: int,
+            step_critic: bool = True) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(1)
     try:
         env = cloudpickle.loads(env_factory)(num_envs=num_envs, seed=seed, seed_torch=False).base_env
-        rollout = Rollout(env, models, seed)
+        rollout = Rollout(env, models, seed, step_critic)
         buf = allocate(env.num_envs, steps, env.observation_spec["observation"].shape[-1],
                        env.action_spec.shape[-1], env.rewards.names, rollout.state_shapes())
         conn.send(("ready", buf))
@@ -179,8 +189,10 @@ class LeanCollector:
     takes_models = True     # update_policy_weights_ takes the Models (srbm.rl.collector.sync_weights)
 
     def __init__(self, env_factory: Callable[..., Any], models, frames_per_batch: int, seeds: list[int], *,
-                 envs_per_worker: int, explore: bool = True) -> None:
+                 envs_per_worker: int, explore: bool = True, step_critic: bool = True) -> None:
         workers = len(seeds)
+        self.steps_critic = bool(step_critic) or not models.critic_core.recurrent
+        self.envs_per_worker = int(envs_per_worker)
         self.robots = int(workers) * int(envs_per_worker)
         if int(frames_per_batch) % self.robots:
             raise ValueError(f"frames_per_batch {frames_per_batch} is not a multiple of the {self.robots} robots")
@@ -195,7 +207,7 @@ class LeanCollector:
                 parent, child = ctx.Pipe()
                 proc = ctx.Process(target=_worker, daemon=True,
                                    args=(child, factory, int(envs_per_worker), int(seed), models,
-                                         self.weights, self.steps))
+                                         self.weights, self.steps, self.steps_critic))
                 proc.start()
                 child.close()
                 self.conns.append(parent)
@@ -220,6 +232,15 @@ class LeanCollector:
         for net, sd in models.state_dict().items():
             for key, value in sd.items():
                 self.weights[net][key].copy_(value)
+
+    def set_initial_states(self, states: dict[str, torch.Tensor]) -> None:
+        """The recurrent states (``"<net>_h"`` / ``"<net>_c"``, (robots, layers, hidden), the
+        batch's robot order) that the next batch starts from, for the networks the workers do not
+        step (see :func:`srbm.rl.collector.carry_states`)."""
+        n = self.envs_per_worker
+        for key, value in states.items():
+            for w, buf in enumerate(self.buffers):
+                buf[f"state/{key}"].copy_(value[w * n:(w + 1) * n])
 
     def __iter__(self):
         while True:

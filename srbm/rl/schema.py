@@ -112,6 +112,11 @@ class CollectorConfig:
     kind: str = "lean"
     workers: Optional[int] = None   # worker processes (lean, multi_sync); null: one per usable core
     envs_per_worker: int = 16       # robots batched in one env per process (one policy call per step)
+    # lean: the workers step the critic too (true), or the update's pass over each batch gives the
+    # critic's state where a trajectory crosses into the next batch (false: the same state to
+    # rounding, one network less per step; srbm.rl.grouped_update.final_states). TorchRL's
+    # collectors always step it.
+    critic_in_collection: bool = False
 
 
 @dataclass

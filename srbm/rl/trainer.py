@@ -62,7 +62,7 @@ from srbm.rl.ablation import ablate
 from srbm.rl import stability
 from srbm.rl.checkpoint import CHECKPOINT, CHECKPOINT_FORMAT, published_state, save_checkpoint
 from srbm.rl.collector import batches as rollout_batches
-from srbm.rl.collector import env_factory, make_collector, robots, sync_weights, worker_seed
+from srbm.rl.collector import carry_states, env_factory, make_collector, robots, sync_weights, worker_seed
 from srbm.rl.eval_episodes import episode_env_configs
 from srbm.rl.evaluate import eval_env_configs, evaluate
 from srbm.rl.inputs import RLRun
@@ -281,6 +281,7 @@ class Trainer:
                 interrupts.phase = "update"
                 consistent = False
                 row = self.episode_stats(data)
+                carry_states(collector, self.models, data)      # before the update changes the critic
                 torch.set_num_threads(max(int(tcfg.sgd.threads), 1))
                 try:
                     row.update(self.update(data))
