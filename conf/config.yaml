@@ -22,10 +22,11 @@ defaults:
   - termination: roadrunner    # roadrunner | apex | lenient (conf/termination/)
   - randomization: paper      # paper | none
   - train: ppo                # PPO / LSTM policy (task=train | eval | compare)
+  - robustness: default       # task=robustness: scenarios x speeds (conf/robustness/)
   - _self_
   - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 
-# task (solve | library | rollout | train | eval | compare | publish), seed and the other top-level keys:
+# task (solve | library | rollout | train | eval | compare | publish | robustness), seed and the other top-level keys:
 # their defaults live in the schema srbm/config.py (Config).
 
 hydra:

@@ -112,7 +112,7 @@ class ReferenceConfig:
 
 @dataclass
 class Config:
-    task: str = "solve"           # solve | library | rollout | train | eval | compare | publish (srbm.tasks.TASKS)
+    task: str = "solve"           # solve | library | rollout | train | eval | compare | publish | robustness (srbm.tasks.TASKS)
     seed: int = 0
     speed: Optional[float] = None
     height: Optional[float] = None
@@ -133,6 +133,7 @@ class Config:
     termination: Any = None
     randomization: Any = None
     train: Any = None
+    robustness: Any = None        # conf/robustness: task=robustness's scenarios and speeds
     policy: Optional[str] = None
     checkpoint: Optional[str] = None                     # task=eval: a run directory or checkpoint.pt
     resume: Optional[str] = None                         # task=train / compare: short for train.resume

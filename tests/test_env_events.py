@@ -39,8 +39,50 @@ def test_params_and_modes_are_checked_when_the_manager_is_built():
     with pytest.raises(TypeError, match="'rate' \\(policy_rate\\).*rnage"):
         RandomizationManager({"terms": {"rate": {"func": "policy_rate", "params": {"rnage": [0.9, 1.1]}}}})
     with pytest.raises(ValueError, match="mode must be one of"):
-        RandomizationManager({"terms": {"rate": {"func": "policy_rate", "mode": "interval"}}})
+        RandomizationManager({"terms": {"rate": {"func": "policy_rate", "mode": "every_step"}}})
     with pytest.raises(KeyError, match="unknown randomization term 'policy_rat'"):
         RandomizationManager({"terms": {"rate": {"func": "policy_rat"}}})
     with pytest.raises(ValueError, match="needs a func"):
         RandomizationManager({"terms": {"rate": {"mode": "reset"}}})
+
+
+def test_a_push_gives_the_robot_force_times_duration_of_momentum():
+    """``push`` (mode interval) on robots in the air: the pushed robot's linear momentum gains
+    force x duration in the push's direction over its unpushed twin (same seed, same actions;
+    gravity and the internal PD torques are the same on both), also with a step length that does
+    not divide the window (47 substeps instead of 20, as the policy-rate randomization draws)."""
+    import mujoco
+
+    from env_fixtures import SyntheticProvider, cassie_mjcf, compose
+    from srbm.env import make_env
+
+    force, duration, direction = 150.0, 0.1, 30.0
+    push = {"push": {"func": "push", "mode": "interval",
+                     "params": {"force": force, "direction_deg": direction, "duration": duration, "time": 0.05}}}
+    cfg = compose("reference", "none", ["env.init.random_phase=false"])
+    envs = {}
+    for name, terms in (("pushed", push), ("free", {})):
+        env = make_env(cfg.env, cfg.reward, {"name": name, "terms": terms}, SyntheticProvider(), mjcf=cassie_mjcf(),
+                       num_envs=2, seed=0)
+        env.reset_arrays()
+        env.sim.substeps[1] = 47
+        for i, d in enumerate(env.sim.datas):
+            d.qpos[2] += 3.0                                  # 3 m up: no contact for the whole test
+            mujoco.mj_forward(env.sim.models[i], d)
+        envs[name] = env
+    mass = float(envs["free"].sim.models[0].body_subtreemass[envs["free"].layout.pelvis_body])
+    momentum = {}
+    for name, env in envs.items():
+        start = env.sim.read().com_vel.copy()
+        for _ in range(12):           # 0.3 s at 20 substeps: the window and after (a done flag ends nothing here)
+            assert not env.step_arrays(np.zeros((2, 10)))["diverged"].any()
+        assert not env.sim.read().floor_contact.any()
+        momentum[name] = mass * (env.sim.read().com_vel - start)
+    gained = momentum["pushed"] - momentum["free"]
+    angle = np.radians(direction)
+    expected = force * duration * np.array([np.cos(angle), np.sin(angle), 0.0])
+    # MuJoCo integrates in joint coordinates, where the bodies' Cartesian momentum is conserved only
+    # to the timestep's order (measured: up to 7e-4 of the impulse at 1.25 ms); a push applied once per
+    # step instead of on whole steps, or to one step too many, would be off by 25 %
+    np.testing.assert_allclose(gained, np.broadcast_to(expected, gained.shape), rtol=0, atol=2e-3 * force * duration)
+    assert np.all(np.abs(momentum["free"][:, :2]) < 1e-3)      # no horizontal force on the twin

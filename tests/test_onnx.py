@@ -1,7 +1,7 @@
 """``task=publish out=<file>.onnx``: the policy as ONNX runs under onnxruntime like the PyTorch policy.
 
 The published run_reference.pt is exported through the CLI, then one randomized 250-step
-episode at 1 m/s on the paper's simulation setting is driven by the ONNX policy (observation in,
+episode at 1 m/s (training sim, paper randomization) is driven by the ONNX policy (observation in,
 action and LSTM state out, the state fed back); at every step the PyTorch policy (the networks'
 own modules, from its own state) gets the same observation. Their actions must agree to 1e-5.
 """
@@ -44,7 +44,7 @@ def test_the_onnx_policy_is_the_pytorch_policy_over_an_episode(reference_library
     session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
     assert [i.name for i in session.get_inputs()] == ["observation", "h", "c"]
 
-    cfg = compose(["task=eval", "env/sim=paper", *common])
+    cfg = compose(["task=eval", *common])
     run = rl_run(cfg)
     env_cfg, rand_cfg = eval_env_configs(policy_env_config(run.env, state), run.randomization, 1.0, True)
     factory = env_factory(env_cfg, state["reward"], rand_cfg, load_provider(cfg), run.mjcf, state["model_config"],

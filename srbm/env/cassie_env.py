@@ -151,6 +151,7 @@ class CassieEnv(EnvBase):
         self.termination_cfg = default_config() if termination_cfg is None else termination_cfg
         self.terminations = TerminationManager(self.termination_cfg)
         self.randomization = RandomizationManager(randomization_cfg)
+        self._has_interval_events = self.randomization.has("interval")
         self.episode_steps = int(cfg.episode_steps)
         self.clock_smoothing = float(cfg.clock_smoothing)
         # plain copies of the settings read every step / reset (DictConfig access is slow)
@@ -325,6 +326,9 @@ class CassieEnv(EnvBase):
         action = np.asarray(action, np.float64).reshape(self.num_envs, 10)
         action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
         targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
+        if self._has_interval_events:
+            for i in range(self.num_envs):
+                self.randomization.apply("interval", self.sim, i, self._rngs[i], t=float(self._time[i]))
         diverged = self.sim.step(targets)
         self._time += self.sim.substeps * self.dt_sim
         self._steps += 1

@@ -2,7 +2,9 @@
 manager base of :mod:`srbm.env.manager` like rewards and terminations.
 
 An event term is ``{func, mode, params}``; ``mode`` is ``startup`` (applied once per robot when
-the environment is built) or ``reset`` (at every episode start, the default); ``params`` are
+the environment is built), ``reset`` (at every episode start, the default) or ``interval``
+(before every policy step, with the robot's episode time ``t`` in seconds as a keyword: a
+disturbance such as a push); ``params`` are
 checked against the function's signature (after ``sim, i, rng``) when the manager is built. Each function draws from the
 robot's own generator (seeded from the environment's seed, so a seed reproduces every draw) and
 sets a model quantity from its *default* (the value in :attr:`BatchedCassie.base`), never from
@@ -19,6 +21,12 @@ the previous draw. What each term changes, exactly:
   (subtree masses, inverse weights).
 * ``ground_friction``  ``geom_friction[g, 0] = mu``, mu ~ U(range), for the floor and every geom
   that can touch it (MuJoCo takes the larger friction of two geoms, so both sides are set).
+* ``push`` (interval)  a horizontal force of ``force`` N on the pelvis (``xfrc_applied``, at its
+  CoM) towards ``direction_deg`` (world frame, 0 = +x, the running direction; 90 = +y, to the
+  robot's left) for ``duration`` s from episode time ``time``, repeated every ``every`` s when
+  set. The force is held over whole policy steps: a step that overlaps the window by a fraction
+  f of its length gets f x force, so the impulse is force x duration exactly whatever the
+  (randomized) step length.
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ from srbm.env.manager import TermManager
 from srbm.registry import Registry
 
 EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
-MODES = ("startup", "reset")
+MODES = ("startup", "reset", "interval")
 
 
 def _uniform(rng: np.random.Generator, lo_hi, size=None):
@@ -80,6 +88,27 @@ def ground_friction(sim, i: int, rng: np.random.Generator, range=(0.35, 1.1)) ->
     model.geom_friction[friction_geoms(sim.base, sim.layout.floor_geom), 0] = mu
 
 
+@EVENT_TERMS.register("push")
+def push(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, force: float = 200.0,
+         direction_deg: float = 0.0, duration: float = 0.1, time: float = 2.0, every: float | None = None) -> None:
+    """A horizontal push on the pelvis (mode ``interval``; see the module docstring)."""
+    del rng
+    step = float(sim.substeps[i]) * float(sim.base.opt.timestep)
+    start, end = float(t), float(t) + step
+    windows = [float(time)]
+    if every is not None and float(every) > 0 and start > float(time):
+        k = np.floor((start - float(time)) / float(every))
+        windows = [float(time) + k * float(every), float(time) + (k + 1) * float(every)]
+    overlap = sum(max(0.0, min(end, w + float(duration)) - max(start, w)) for w in windows)
+    angle = np.radians(float(direction_deg))
+    wrench = sim.datas[i].xfrc_applied[sim.layout.pelvis_body]
+    wrench[:] = 0.0
+    if overlap > 0:
+        scale = float(force) * overlap / step      # the step's mean force: the impulse is force x duration
+        wrench[0] = scale * np.cos(angle)
+        wrench[1] = scale * np.sin(angle)
+
+
 def friction_geoms(model, floor: int) -> np.ndarray:
     """The floor and every geom that can collide with it."""
     ct, ca = model.geom_contype, model.geom_conaffinity
@@ -95,8 +124,12 @@ class RandomizationManager(TermManager):
         super().__init__(cfg, EVENT_TERMS, kind="randomization term", leading=("sim", "i", "rng"),
                          modes=MODES, default_mode="reset")
 
-    def apply(self, mode: str, sim, i: int, rng: np.random.Generator) -> None:
-        """Every term of ``mode`` on robot ``i`` of ``sim``, drawing from ``rng``."""
+    def has(self, mode: str) -> bool:
+        return any(term.mode == mode for term in self.terms)
+
+    def apply(self, mode: str, sim, i: int, rng: np.random.Generator, **kwargs) -> None:
+        """Every term of ``mode`` on robot ``i`` of ``sim``, drawing from ``rng`` (``interval``
+        terms also get ``t``, the robot's episode time)."""
         for term in self.terms:
             if term.mode == mode:
-                term(sim, i, rng)
+                term.func(sim, i, rng, **kwargs, **term.params)

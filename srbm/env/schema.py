@@ -135,6 +135,7 @@ class TerminationConfig:
 class EventTermConfig:
     func: str = MISSING             # name in srbm.env.randomization.EVENT_TERMS
     mode: str = "reset"             # startup (once per robot) | reset (every episode; the paper's table II)
+                                    # | interval (before every policy step: disturbances such as push)
     params: dict[str, Any] = field(default_factory=dict)
 
 

@@ -163,6 +163,18 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
     return results
 
 
+def policy_models(state: dict[str, Any]) -> Models:
+    """The networks of a loaded checkpoint or published policy, built without an environment."""
+    from torchrl.data import Bounded
+
+    from srbm.rl.models import make_models
+
+    spec = Bounded(low=-1.0, high=1.0, shape=(10,), dtype=torch.float32)
+    models = make_models(state["model_config"], int(state["obs_dim"]), spec)
+    models.load_state_dict(state["models"])
+    return models
+
+
 def policy_env_config(env_cfg, state: dict[str, Any]):
     """A copy of ``env_cfg`` (a mapping, of the same kind) with the policy's action interface
     (``env.pd``: gains, action scale and centre) taken from its checkpoint: a policy's actions

@@ -71,14 +71,9 @@ def policy_step(models) -> PolicyStep:
 
 def models_from_state(state: dict[str, Any]):
     """The networks of a checkpoint or published policy (no environment needed)."""
-    from torchrl.data import Bounded
+    from srbm.rl.evaluate import policy_models
 
-    from srbm.rl.models import make_models
-
-    spec = Bounded(low=-1.0, high=1.0, shape=(10,), dtype=torch.float32)
-    models = make_models(state["model_config"], int(state["obs_dim"]), spec)
-    models.load_state_dict(state["models"])
-    return models
+    return policy_models(state)
 
 
 def metadata(state: dict[str, Any], source: str) -> dict[str, str]:

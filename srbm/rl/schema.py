@@ -214,6 +214,20 @@ def from_plain(cls, data: Mapping[str, Any]):
     return cls(**kwargs)
 
 
+@dataclass
+class RobustnessConfig:
+    """``task=robustness`` (srbm/rl/robustness.py): every scenario x every speed, ``episodes``
+    randomized episodes of ``steps`` policy steps. A scenario is ``{terms, grid}``: event terms
+    added to the randomization group and a grid of their params (conf/robustness/default.yaml)."""
+
+    speeds: list[float] = field(default_factory=lambda: [0.5, 1.0, 2.0, 3.0])
+    episodes: int = 10
+    steps: int = 250                # policy steps per episode (40 Hz: 6.25 s)
+    scenarios: dict[str, Any] = field(default_factory=dict)
+
+
 def register_train_schemas(cs: ConfigStore) -> None:
-    """Store :class:`TrainConfig` as ``schema/train/ppo``."""
+    """Store :class:`TrainConfig` as ``schema/train/ppo`` and :class:`RobustnessConfig` as
+    ``schema/robustness/robustness``."""
     cs.store(group="schema/train", name="ppo", node=TrainConfig)
+    cs.store(group="schema/robustness", name="robustness", node=RobustnessConfig)

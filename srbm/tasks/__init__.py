@@ -13,7 +13,7 @@ def load_tasks() -> None:
     import importlib
 
     for module in ("srbm.tasks.solve", "srbm.tasks.library", "srbm.tasks.rollout", "srbm.tasks.train",
-                   "srbm.tasks.evaluate", "srbm.tasks.compare", "srbm.tasks.publish"):
+                   "srbm.tasks.evaluate", "srbm.tasks.compare", "srbm.tasks.publish", "srbm.tasks.robustness"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as exc:
