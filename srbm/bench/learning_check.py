@@ -102,6 +102,8 @@ def plot(result: dict, labels, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from srbm.viz.plots import save_figure
+
     steps = np.array(result["env_steps"]) / 1e6
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
     for ax, key, title in zip(axes, KEYS, ("mean episode length (steps)", "mean return")):
@@ -128,8 +130,7 @@ def plot(result: dict, labels, path: Path) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)       # atomic
     plt.close(fig)
 
 

@@ -122,6 +122,8 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from srbm.viz.plots import save_figure
+
     scenarios = [s for s in dict.fromkeys(r["scenario"] for r in rows) if any(r["values"] for r in rows
                                                                             if r["scenario"] == s)]
     if not scenarios:
@@ -148,7 +150,6 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path | None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)       # atomic
     plt.close(fig)
     return path
