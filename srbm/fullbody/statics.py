@@ -85,7 +85,8 @@ class Statics:
         ridge-regularized normal equations plus one step of iterative refinement (batched
         ``np.linalg.solve``; the ridge only fixes the null space, which holds no motor component),
         ~3x faster than an SVD per knot. The motor torques equal :func:`least_squares`'s to
-        rounding (at most 1e-11 N m over a whole 0.1-3.5 m/s library, checked in the tests); a
+        rounding (at most 1e-11 N m over the stance knots of a 0.1-3.5 m/s library, measured; 1e-9 on
+        a run's and a spin jump's knots in tests/test_fullbody.py); a
         batch with a non-finite or singular system is solved knot by knot."""
         kin = self.kin
         legs = kin.leg_dofs
