@@ -25,8 +25,7 @@ def test_the_onnx_policy_is_the_pytorch_policy_over_an_episode(reference_library
     from srbm.config import compose
     from srbm.rl.checkpoint import load_checkpoint
     from srbm.rl.collector import env_factory
-    from srbm.rl.evaluate import eval_env_configs, policy_env_config
-    from srbm.rl.onnx_export import models_from_state
+    from srbm.rl.evaluate import eval_env_configs, policy_env_config, policy_models
     from srbm.tasks.reference import load_provider
     from srbm.tasks.rl_config import rl_run
 
@@ -50,7 +49,7 @@ def test_the_onnx_policy_is_the_pytorch_policy_over_an_episode(reference_library
     factory = env_factory(env_cfg, state["reward"], rand_cfg, load_provider(cfg), run.mjcf, state["model_config"],
                           termination_cfg=run.termination)
     env = factory(num_envs=1, seed=3, seed_torch=False).base_env
-    models = models_from_state(state)
+    models = policy_models(state)
     core = models.actor_core
     obs = env.reset_arrays()["observation"]
     torch_state = core.zero_state(1)

@@ -65,8 +65,9 @@ class Statics:
         self._b = np.eye(nv)[kin.motor_dofs][:, legs].T        # (legs, n_motor)
         self._s = np.eye(nv)[kin.spring_dofs][:, legs].T       # (legs, n_spring)
 
-    def torques(self, qpos: np.ndarray, forces: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, float]:
-        """Motor joint torques (n_motor,) and the equilibrium residual (N m) at one knot."""
+    def system(self, qpos: np.ndarray, forces: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The equilibrium's matrix (legs, unknowns) and right-hand side (legs,) at one knot (the
+        module docstring's equation; unknowns: motor torques, spring torques, constraint forces)."""
         kin = self.kin
         kin.forward(qpos)
         _, j_eq = kin.equality_rows()
@@ -74,9 +75,13 @@ class Statics:
         rhs = np.zeros(kin.model.nv)
         for f in np.flatnonzero(contact):
             rhs -= kin.site_jacobian(kin.foot_sites[f]).T @ forces[f]
-        a = np.hstack([self._b, self._s, j_eq[:, legs].T])
-        x = least_squares(a, rhs[legs])
-        residual = float(np.max(np.abs(a @ x - rhs[legs]))) if legs.size else 0.0
+        return np.hstack([self._b, self._s, j_eq[:, legs].T]), rhs[legs]
+
+    def torques(self, qpos: np.ndarray, forces: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, float]:
+        """Motor joint torques (n_motor,) and the equilibrium residual (N m) at one knot."""
+        a, b = self.system(qpos, forces, contact)
+        x = least_squares(a, b)
+        residual = float(np.max(np.abs(a @ x - b))) if b.size else 0.0
         return x[:self._b.shape[1]], residual
 
     def motor_torques(self, qpos: np.ndarray, forces: np.ndarray, contact: np.ndarray) -> np.ndarray:
@@ -88,22 +93,12 @@ class Statics:
         rounding (at most 1e-11 N m over the stance knots of a 0.1-3.5 m/s library, measured; 1e-9 on
         a run's and a spin jump's knots in tests/test_fullbody.py); a
         batch with a non-finite or singular system is solved knot by knot."""
-        kin = self.kin
-        legs = kin.leg_dofs
         k_count = len(qpos)
         n_motor = self._b.shape[1]
         if k_count == 0:
             return np.zeros((0, n_motor))
-        a_rows, rhs_rows = [], []
-        for k in range(k_count):
-            kin.forward(qpos[k])
-            _, j_eq = kin.equality_rows()
-            rhs = np.zeros(kin.model.nv)
-            for f in np.flatnonzero(contact[k]):
-                rhs -= kin.site_jacobian(kin.foot_sites[f]).T @ forces[k][f]
-            a_rows.append(np.hstack([self._b, self._s, j_eq[:, legs].T]))
-            rhs_rows.append(rhs[legs])
-        a, b = np.stack(a_rows), np.stack(rhs_rows)
+        systems = [self.system(qpos[k], forces[k], contact[k]) for k in range(k_count)]
+        a, b = np.stack([s[0] for s in systems]), np.stack([s[1] for s in systems])
         try:
             if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
                 raise np.linalg.LinAlgError("non-finite statics")

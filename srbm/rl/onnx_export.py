@@ -69,13 +69,6 @@ def policy_step(models) -> PolicyStep:
     return (RecurrentPolicyStep if models.actor_core.recurrent else PolicyStep)(models).eval()
 
 
-def models_from_state(state: dict[str, Any]):
-    """The networks of a checkpoint or published policy (no environment needed)."""
-    from srbm.rl.evaluate import policy_models
-
-    return policy_models(state)
-
-
 def metadata(state: dict[str, Any], source: str) -> dict[str, str]:
     from srbm.env.cassie_env import OBS_LAYOUT
     from srbm.env.schema import MOTOR_NAMES
@@ -109,7 +102,9 @@ def export_onnx(state: dict[str, Any], out: str | Path, source: str = "") -> Pat
         raise ConfigError("writing ONNX needs the onnx extra: pip install 'srbm[onnx]' "
                           "(onnx, onnxscript, onnxruntime)") from None
 
-    step = policy_step(models_from_state(state))
+    from srbm.rl.evaluate import policy_models
+
+    step = policy_step(policy_models(state))
     n = 2
     robots = torch.export.Dim("robots", min=1, max=65_536)
     inputs: tuple[torch.Tensor, ...] = (torch.zeros(n, int(state["obs_dim"])),)
