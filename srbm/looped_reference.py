@@ -94,6 +94,12 @@ class LoopedReference:
             out = {k: v[0] for k, v in out.items()}
         return out
 
+    def com_position(self, time: float) -> np.ndarray:
+        """(3,) the CoM position at time ``t >= 0`` (:meth:`at`'s ``p``, without the rest)."""
+        if self._single is None:
+            self._single = ReferenceBatch([self])
+        return self._single.at(np.array([float(time)]), np.zeros(1, dtype=int))["p"][0]
+
     def _fullbody_at(self, times: np.ndarray) -> dict[str, np.ndarray]:
         """qpos/qvel by :meth:`Trajectory.sample` at the local time, the root position
         (``qpos[0:3]``) shifted by the loops' displacement like the CoM."""

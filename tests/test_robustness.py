@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from conftest import REPO, cassie_xml, run_cli
@@ -20,6 +21,7 @@ def test_pushes_that_topple_and_pushes_that_do_not(reference_library, tmp_path):
                    "robustness.steps=100", "robustness.scenarios.push.grid={push: {force: [0, 1500], direction_deg: [0, 90]}}",
                    "robustness.scenarios.push.terms.push.params.time=1.0",
                    "robustness.scenarios.push.terms.push.params.duration=0.2", "~robustness.scenarios.friction",
+                   "~robustness.scenarios.speed_step", "~robustness.scenarios.mass", "~robustness.scenarios.long",
                    "train.progress=false", f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}",
                    f"hydra.run.dir={out}")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -34,6 +36,55 @@ def test_pushes_that_topple_and_pushes_that_do_not(reference_library, tmp_path):
     assert lengths["push force=1500 direction_deg=0"] > 40           # it ran until the push (1 s = 40 steps)
     assert "| push force=1500 direction_deg=90 | 0% " in (out / "robustness.md").read_text()
     assert (out / "robustness.png").stat().st_size > 10_000
+
+
+def test_a_speed_step_a_long_episode_and_two_seeds(reference_library, tmp_path):
+    """A step of the goal 2.0 -> 0.5 m/s at 1 s: every full episode gets a recovery time, within
+    the 5 s after the step; a scenario of its own episode length (300 steps, over the 100 of the
+    others) runs that long; two seeds give two rows per cell, pooled in the table with their range."""
+    out = tmp_path / "rob"
+    proc = run_cli("task=robustness", f"checkpoint={POLICY}", "robustness.speeds=[2.0]", "robustness.episodes=2",
+                   "robustness.steps=240", "robustness.seeds=[0,1]", "~robustness.scenarios.push",
+                   "~robustness.scenarios.friction", "~robustness.scenarios.mass",
+                   "robustness.scenarios.speed_step.grid.speed_step.to=[0.5]",
+                   "robustness.scenarios.speed_step.terms.speed_step.params.time=1.0",
+                   "robustness.scenarios.long.env.episode_steps=300", "robustness.scenarios.long.steps=300",
+                   "train.progress=false", f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}",
+                   f"hydra.run.dir={out}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert [(r["variant"], r["seed"]) for r in rows] == [("plain", 0), ("plain", 1), ("speed_step to=0.5", 0),
+                                                         ("speed_step to=0.5", 1), ("long", 0), ("long", 1)]
+    step = [r for r in rows if r["scenario"] == "speed_step"]
+    plain = [r for r in rows if r["scenario"] == "plain"]
+    assert all(r["recovery_times"] is None for r in plain)
+    for r in step:
+        survivors = round(r["survived_fraction"] * r["episodes"])
+        assert len(r["recovery_times"]) == survivors
+        assert all(x is None or 0.0 <= x <= 5.0 for x in r["recovery_times"])
+    assert all(r["steps"] == 300 for r in rows if r["scenario"] == "long")
+    assert all(r["steps"] == 240 for r in rows if r["scenario"] != "long")
+    long_lengths = [r["mean_episode_length"] for r in rows if r["scenario"] == "long"]
+    assert max(long_lengths) > 240
+    text = (out / "robustness.md").read_text()
+    assert "Recovery of the commanded speed" in text and "| speed_step to=0.5 |" in text
+    assert all(r["max_lateral_offset_end"] is None or 0 <= r["max_lateral_offset_end"] < 1.0 for r in rows)
+
+
+def test_recovery_time_is_when_the_averaged_speed_stays_within_the_tolerance():
+    from srbm.rl.eval_episodes import recovery_times
+
+    t = np.arange(1, 241) * 0.025                       # 6 s
+    goal = np.where(t < 2.0, 2.0, 0.5)
+    vx = np.where(t < 2.0, 2.0, np.maximum(0.5, 2.0 - 1.0 * (t - 2.0)))   # falls at 1 m/s² from 2 s
+    # the 0.5 s average is within 0.2 of 0.5 once the centred window's mean is <= 0.7: t = 3.3 + 0.25 / 2 ...
+    got = recovery_times(t, vx, goal, 240, after=2.0)
+    win = np.array([vx[(t >= x - 0.25) & (t <= x + 0.25)].mean() for x in t])
+    first_ok = t[np.flatnonzero((t >= 2.0) & (np.abs(win - goal) > 0.2))[-1] + 1]
+    assert got == pytest.approx(first_ok - 2.0) and 1.0 < got < 1.5
+    assert recovery_times(t, np.full(240, 2.0), np.full(240, 2.0), 240, after=2.0) == 0.0   # never left
+    assert recovery_times(t, np.full(240, 2.0), goal, 240, after=2.0) is None               # never came back
+    assert recovery_times(t, vx, goal, 60, after=2.0) is None                               # ended before it
 
 
 @pytest.mark.parametrize("override, message", [

@@ -21,3 +21,16 @@ scenarios:
       ground_friction: {func: ground_friction, params: {range: [0.25, 0.25]}}
     grid:
       ground_friction: {range: [[0.15, 0.15], [0.25, 0.25], [0.35, 0.35]]}
+  speed_step:                 # the goal steps 2 s into the episode, from the cell's speed (srbm/env/commands.py)
+    terms:
+      speed_step: {func: speed_step, mode: interval, params: {time: 2.0, to: 0.5}}
+    grid:
+      speed_step: {to: [0.5, 3.0]}
+  mass:                       # every body's mass (and inertia) scaled by one factor (training draws 0.5-1.5 per body)
+    terms:
+      joint_mass: {func: body_mass, params: {range: [1.2, 1.2], bodies: null, per_element: false, scale_inertia: true}}
+    grid:
+      joint_mass: {range: [[0.8, 0.8], [1.2, 1.2], [1.4, 1.4]]}
+  long:                       # 1000-step episodes (25 s): the drift from the reference path
+    env: {episode_steps: 1000}
+    steps: 1000

@@ -27,10 +27,13 @@ Episode: ``episode_steps`` (250) policy steps, then ``truncated``. At each reset
 (1) applies the ``reset`` randomization terms, (2) draws its commanded speed uniformly from
 ``command.speed_range`` (default: the provider's range) unless ``command.speed`` fixes it, and
 takes ``provider.reference(speed)`` (a :class:`~srbm.reference.LoopedReference`) for the whole
-episode, (3) starts at a reference phase uniform in [0, 1) (``init.random_phase``) in the state that
+episode unless the commanded speed changes (3) starts at a reference phase uniform in [0, 1) (``init.random_phase``) in the state that
 ``init.mode`` picks (:mod:`srbm.env.start_states`): ``reference`` (default) the retargeted
 full-body Cassie state of the reference at that phase, ``standing`` the nominal standing pose
-under the reference CoM, or a ``mixture``; with uniform joint and velocity noise.
+under the reference CoM, or a ``mixture``; with uniform joint and velocity noise. The commanded
+speed changes mid-episode when an ``interval`` event asks (``speed_step`` in a scenario,
+``speed_changes`` in training): it then moves to the new goal at ``command.rate`` and the
+reference follows it, with the gait phase and the CoM path kept (:mod:`srbm.env.commands`).
 
 Termination (``terminated``, with ``"termination_reason"`` = index in
 :attr:`CassieEnv.termination_reasons`, 0 ``none``): the declared terms of the ``termination``
@@ -58,6 +61,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from srbm.env.actions import ACTION_CENTRES
+from srbm.env.commands import SpeedCommands
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
 from srbm.env.rewards import RewardManager
@@ -159,7 +163,10 @@ class CassieEnv(EnvBase):
         self._command = SimpleNamespace(**OmegaConf.to_container(cfg.command, resolve=True))
 
         n = self.num_envs
-        self._speed = np.zeros(n)
+        self.commands = SpeedCommands(n, rate=float(cfg.command.rate), quantum=float(cfg.command.quantum),
+                                      speed_range=self.speed_range)
+        self._speed = np.zeros(n)           # the speed of each robot's reference: the commanded speed told
+        self._ref_offset = np.zeros((n, 3))  # the shift that keeps the CoM path across a reference switch
         self._t0 = np.zeros(n)
         self._time = np.zeros(n)
         self._steps = np.zeros(n, dtype=int)
@@ -241,7 +248,7 @@ class CassieEnv(EnvBase):
         if ref is None:
             ref = self.provider.reference(key)
             self._ref_cache[key] = ref
-            if len(self._ref_cache) > 16:
+            if len(self._ref_cache) > 64:
                 self._ref_cache.popitem(last=False)
         return ref
 
@@ -258,7 +265,42 @@ class CassieEnv(EnvBase):
                 which.append(unique[id(ref)])
             self._ref_batch = (ReferenceBatch(refs, self.clock_smoothing), np.asarray(which))
         batch, which = self._ref_batch
-        return batch.at(t, which)
+        out = batch.at(t, which)
+        if self._shifted:
+            out["p"] = out["p"] + self._ref_offset
+            out["foot_pos"] = out["foot_pos"] + self._ref_offset[:, None, :]
+        return out
+
+    @property
+    def _shifted(self) -> bool:
+        return bool(self._ref_offset.any())
+
+    def _follow_commands(self) -> None:
+        """Advance the commanded speeds by one step; switch the reference of every robot whose
+        reference speed changed (:mod:`srbm.env.commands`)."""
+        step = self.sim.substeps * self.dt_sim
+        self.commands.advance(step)
+        for i in range(self.num_envs):
+            speed = self.commands.reference_speed(i)
+            if speed != self._speed[i]:
+                self._switch_reference(i, speed)
+
+    def _switch_reference(self, i: int, speed: float) -> None:
+        """Robot ``i`` onto the reference at ``speed`` at its current time: the same loop and phase,
+        the CoM continuing horizontally where the old reference's was."""
+        old = self._refs[i]
+        clock = self._t0[i] + self._time[i]
+        loops = np.floor(clock / old.period)
+        phase = clock / old.period - loops
+        new = self._reference(speed)
+        t0 = (loops + phase) * new.period - self._time[i]
+        p_old = old.com_position(clock) + self._ref_offset[i]
+        p_new = new.com_position(t0 + self._time[i])
+        self._ref_offset[i, :2] = p_old[:2] - p_new[:2]
+        self._t0[i] = t0
+        self._speed[i] = speed
+        self._refs[i] = new
+        self._ref_batch = None
 
     # ------------------------------------------------------------------ reset
     def _reset_robot(self, i: int) -> None:
@@ -282,6 +324,8 @@ class CassieEnv(EnvBase):
         self.sim.reset(i, qpos, qvel, targets)
 
         self._speed[i] = speed
+        self.commands.reset(i, speed)
+        self._ref_offset[i] = 0.0
         if self._refs[i] is not ref:
             self._ref_batch = None
         self._refs[i] = ref
@@ -325,10 +369,13 @@ class CassieEnv(EnvBase):
         (what ``_step`` puts in its tensordict; the lean collector calls this)."""
         action = np.asarray(action, np.float64).reshape(self.num_envs, 10)
         action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
-        targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
         if self._has_interval_events:
             for i in range(self.num_envs):
-                self.randomization.apply("interval", self.sim, i, self._rngs[i], t=float(self._time[i]))
+                self.randomization.apply("interval", self.sim, i, self._rngs[i], t=float(self._time[i]),
+                                         commands=self.commands)
+            if self.commands.moving.any():
+                self._follow_commands()
+        targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
         diverged = self.sim.step(targets)
         self._time += self.sim.substeps * self.dt_sim
         self._steps += 1
@@ -401,7 +448,13 @@ class CassieEnv(EnvBase):
     # ------------------------------------------------------------------ introspection
     @property
     def commanded_speed(self) -> np.ndarray:
+        """(N,) the commanded speed each robot is told (its reference's speed)."""
         return self._speed.copy()
+
+    @property
+    def speed_goal(self) -> np.ndarray:
+        """(N,) the speed last asked for (equal to :attr:`commanded_speed` once reached)."""
+        return self.commands.goal.copy()
 
     @property
     def episode_time(self) -> np.ndarray:

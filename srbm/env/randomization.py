@@ -27,10 +27,13 @@ the previous draw. What each term changes, exactly:
   set. The force is held over whole policy steps: a step that overlaps the window by a fraction
   f of its length gets f x force, so the impulse is force x duration exactly whatever the
   (randomized) step length.
+* ``speed_step``, ``speed_changes`` (interval)  changes of the commanded speed mid-episode:
+  :mod:`srbm.env.commands`.
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Any, Callable, Mapping
 
 import mujoco
@@ -41,6 +44,7 @@ from srbm.registry import Registry
 
 EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
 MODES = ("startup", "reset", "interval")
+CONTEXT = ("t", "commands")     # keywords the env passes to the terms that take them
 
 
 def _uniform(rng: np.random.Generator, lo_hi, size=None):
@@ -123,13 +127,25 @@ class RandomizationManager(TermManager):
     def __init__(self, cfg: Mapping[str, Any] | None) -> None:
         super().__init__(cfg, EVENT_TERMS, kind="randomization term", leading=("sim", "i", "rng"),
                          modes=MODES, default_mode="reset")
+        for term in self.terms:
+            clash = [k for k in CONTEXT if k in term.params]
+            if clash:
+                raise TypeError(f"randomization term {term.name!r}: {clash[0]!r} is given by the env, not a param")
+        # the context keywords (CONTEXT) each term's function takes
+        self._takes = {id(term): tuple(k for k in CONTEXT if k in inspect.signature(term.func).parameters)
+                       for term in self.terms}
 
     def has(self, mode: str) -> bool:
         return any(term.mode == mode for term in self.terms)
 
-    def apply(self, mode: str, sim, i: int, rng: np.random.Generator, **kwargs) -> None:
-        """Every term of ``mode`` on robot ``i`` of ``sim``, drawing from ``rng`` (``interval``
-        terms also get ``t``, the robot's episode time)."""
+    def apply(self, mode: str, sim, i: int, rng: np.random.Generator, **context) -> None:
+        """Every term of ``mode`` on robot ``i`` of ``sim``, drawing from ``rng``; each also gets
+        the ``context`` keywords its function takes (``interval``: ``t``, the robot's episode
+        time, and ``commands``, the env's :class:`~srbm.env.commands.SpeedCommands`)."""
         for term in self.terms:
             if term.mode == mode:
-                term.func(sim, i, rng, **kwargs, **term.params)
+                extra = {k: context[k] for k in self._takes[id(term)] if k in context}
+                term.func(sim, i, rng, **extra, **term.params)
+
+
+from srbm.env import commands as _commands  # noqa: F401  (registers the command events)

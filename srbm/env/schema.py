@@ -83,6 +83,11 @@ class CommandConfig:
     # focus_range ([lo, hi], inside the speed range) instead; null -> no emphasis
     focus_range: Optional[list[float]] = None
     focus_fraction: float = 0.5
+    # mid-episode changes (srbm/env/commands.py; asked for by the speed_step / speed_changes
+    # events): the commanded speed moves towards a new goal at `rate`, and the reference follows
+    # through the running references at the commanded speed rounded to `quantum`
+    rate: float = 2.0                             # m/s² (3.0 -> 0.5 m/s in 1.25 s)
+    quantum: float = 0.1                          # m/s (run_speeds' spacing: its entries)
 
 
 @dataclass

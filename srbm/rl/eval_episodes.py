@@ -8,11 +8,18 @@ Per speed it gives
 
 * ``mean_episode_length``, ``survived_fraction`` (the fraction of full episodes) and
   ``episode_lengths``;
-* ``speed_error``: mean over episodes of |mean v_x over the episode - v_cmd| (m/s);
+* ``speed_error``: mean over episodes of |mean of v_x - v_goal over the episode| (m/s), v_goal
+  the speed asked for at each step (``v_cmd`` unless an event changes it: :mod:`srbm.env.commands`);
 * ``vx_error``: mean over episodes of the episode's mean |v_x - v_x^ref| (m/s), likewise
   ``orientation_error_deg`` (pelvis vs SRBM), ``foot_x_error`` / ``foot_y_error`` (feet
   relative to the CoM vs the reference's, m);
-* ``termination_reasons``: episodes per reason (``time_limit``: full, or truncated by the env).
+* ``termination_reasons``: episodes per reason (``time_limit``: full, or truncated by the env);
+* ``lateral_offset_end``: each full episode's |y - y_ref| of the CoM at its last step (m), the
+  drift from the reference path (``max_lateral_offset_end``: the largest);
+* with ``recover_after`` (s, a disturbance's time): ``recovery_times``, per full episode the time
+  from ``recover_after`` until the CoM's forward speed, averaged over a centred window of
+  ``RECOVERY_WINDOW`` s, comes within ``RECOVERY_TOLERANCE`` of v_goal for the rest of the episode
+  (0: it never left; None: it never came back), and their mean and largest.
 """
 
 from __future__ import annotations
@@ -28,6 +35,8 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from srbm import rotations as quat
 
 ERROR_KEYS = ("vx_error", "orientation_error_deg", "foot_x_error", "foot_y_error")
+RECOVERY_WINDOW = 0.5        # s, the forward speed's moving average (about one running stride)
+RECOVERY_TOLERANCE = 0.2     # m/s
 
 
 def episode_env_configs(env_cfg, speed: float) -> dict[str, Any]:
@@ -50,7 +59,32 @@ def _step_errors(state) -> dict[str, np.ndarray]:
     }
 
 
-def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: int, seed: int = 0) -> dict[str, Any]:
+def recovery_times(time: np.ndarray, vx: np.ndarray, goal: np.ndarray, length: int, after: float,
+                   window: float = RECOVERY_WINDOW, tolerance: float = RECOVERY_TOLERANCE) -> float | None:
+    """One episode's recovery time (see the module docstring) from its per-step ``time``, ``vx``
+    and ``goal`` (the first ``length`` steps count)."""
+    t, v, g = time[:length], vx[:length], goal[:length]
+    if length == 0:
+        return None
+    cum = np.concatenate([[0.0], np.cumsum(v)])
+    lo = np.searchsorted(t, t - 0.5 * window, side="left")
+    hi = np.searchsorted(t, t + 0.5 * window, side="right")
+    mean = (cum[hi] - cum[lo]) / np.maximum(hi - lo, 1)
+    # windows cut by the episode's end are not judged (the last half window)
+    judged = t <= t[-1] - 0.5 * window
+    bad = judged & (t >= after) & (np.abs(mean - g) > tolerance)
+    if not judged[t >= after].any():
+        return None
+    if not bad.any():
+        return 0.0
+    last = int(np.flatnonzero(bad)[-1])
+    if last + 1 >= length or not judged[last + 1]:
+        return None
+    return float(t[last + 1] - after)
+
+
+def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: int, seed: int = 0,
+                      recover_after: float | None = None) -> dict[str, Any]:
     """``episodes`` randomized episodes at ``speed`` (see the module docstring); ``env_factory``
     is a ``(num_envs=, seed=, seed_torch=) -> env`` over :func:`episode_env_configs`."""
     from srbm.env.rollout import run_first_episodes
@@ -60,12 +94,20 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
     try:
         base = env.base_env
         full = min(int(steps), int(base.episode_steps))
-        sums = {k: np.zeros(n) for k in ("vx", *ERROR_KEYS)}
+        sums = {k: np.zeros(n) for k in ("vx", "vx_goal", *ERROR_KEYS)}
+        traces: dict[str, list[np.ndarray]] = {"time": [], "vx": [], "goal": [], "y_offset": []}
 
         def accumulate(alive: np.ndarray) -> None:
-            errors = _step_errors(base.last_state)
+            state = base.last_state
+            errors = _step_errors(state)
+            goal = base.speed_goal
+            errors["vx_goal"] = errors["vx"] - goal
             for key in sums:
                 sums[key] += np.where(alive, errors[key], 0.0)
+            traces["time"].append(base.episode_time)
+            traces["vx"].append(errors["vx"])
+            traces["goal"].append(goal)
+            traces["y_offset"].append(np.abs(state.com[:, 1] - state.ref["p"][:, 1]))
 
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             first = run_first_episodes(env, models.collect_policy, full, accumulate, base.termination_reasons)
@@ -79,10 +121,23 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
         "steps": full,
         "mean_episode_length": float(lengths.mean()),
         "survived_fraction": float(np.mean([r == "time_limit" for r in reasons])),
-        "speed_error": float(np.abs(means["vx"] - float(speed)).mean()),
+        "speed_error": float(np.abs(means["vx_goal"]).mean()),
         "mean_forward_speed": float(means["vx"].mean()),
     }
     out.update({k: float(means[k].mean()) for k in ERROR_KEYS})
     out["termination_reasons"] = dict(Counter(reasons))
     out["episode_lengths"] = lengths.tolist()
+    trace = {k: np.stack(v, axis=1) for k, v in traces.items()}          # (n, steps taken)
+    full_episodes = np.flatnonzero(np.array([r == "time_limit" for r in reasons]))
+    ends = [float(trace["y_offset"][i, lengths[i] - 1]) for i in full_episodes]
+    out["lateral_offset_end"] = ends
+    out["max_lateral_offset_end"] = max(ends) if ends else None
+    if recover_after is not None:
+        times = [recovery_times(trace["time"][i], trace["vx"][i], trace["goal"][i], int(lengths[i]),
+                                float(recover_after)) for i in full_episodes]
+        out["recovery_times"] = times
+        known = [x for x in times if x is not None]
+        out["recovered_fraction"] = len(known) / len(times) if times else None
+        out["mean_recovery_time"] = float(np.mean(known)) if known else None
+        out["max_recovery_time"] = max(known) if known else None
     return out

@@ -3,14 +3,19 @@
     python -m srbm task=robustness checkpoint=policies/run_reference.pt env/sim=paper
 
 A scenario (``conf/robustness/default.yaml``) is event terms of :mod:`srbm.env.randomization`
-added to the run's ``randomization`` group (a term of the same name replaces the group's) and a
-``grid`` of their params, ``{term: {param: [values]}}``; every combination of the grid is one
-variant. Each variant x speed runs ``episodes`` randomized episodes
-(:func:`srbm.rl.eval_episodes.evaluate_episodes`: the training start states, the policy's
-deterministic action, every robot's first episode, cut at ``steps``). A row gives the survival
-fraction (episodes that last all ``steps``), the mean episode length, the mean |v̄x - v_cmd|
-and the termination reasons. :func:`plot` draws survival against each scenario's first grid
-param, one line per combination of the others, pooled over the speeds.
+added to the run's ``randomization`` group (a term of the same name replaces the group's), a
+``grid`` of their params, ``{term: {param: [values]}}`` (every combination is one variant), and
+optionally ``env`` (env settings of its own, e.g. ``{episode_steps: 1000}``) and ``steps`` (its
+episode length, else ``robustness.steps``). Each variant x speed x seed runs ``episodes``
+randomized episodes (:func:`srbm.rl.eval_episodes.evaluate_episodes`: the training start states,
+the policy's deterministic action, every robot's first episode, cut at ``steps``; the seed draws
+the randomization and the start states). A row gives the survival fraction (episodes that last
+all ``steps``), the mean episode length, the mean |v̄x - v_goal|, the termination reasons, the
+lateral offset from the reference path at the end and, where a term has a ``time`` (the
+disturbance's: a push's start, a speed step's), the time to recover the commanded speed after
+it. :func:`table` pools the seeds (mean, and the range over seeds where there are several);
+:func:`plot` draws survival against each scenario's first grid param, one line per combination
+of the others, pooled over the speeds.
 """
 
 from __future__ import annotations
@@ -30,9 +35,10 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
     out = []
     for name, spec in dict(scenarios or {}).items():
         spec = dict(spec or {})
-        unknown = set(spec) - {"terms", "grid"}
+        unknown = set(spec) - {"terms", "grid", "env", "steps"}
         if unknown:
-            raise ConfigError(f"robustness.scenarios.{name}: unknown key {sorted(unknown)[0]!r} (terms, grid)")
+            raise ConfigError(f"robustness.scenarios.{name}: unknown key {sorted(unknown)[0]!r} "
+                              "(terms, grid, env, steps)")
         terms = copy.deepcopy(dict(spec.get("terms") or {}))
         axes = []
         for term, params in dict(spec.get("grid") or {}).items():
@@ -51,8 +57,17 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
                 t[term].setdefault("params", {})[param] = value
                 values[f"{term}.{param}"] = value
             label = name + "".join(f" {k.split('.', 1)[1]}={_short(v)}" for k, v in values.items())
-            out.append({"scenario": name, "label": label, "values": values, "terms": t})
+            out.append({"scenario": name, "label": label, "values": values, "terms": t,
+                        "env": copy.deepcopy(dict(spec.get("env") or {})), "steps": spec.get("steps"),
+                        "recover_after": disturbance_time(t)})
     return out
+
+
+def disturbance_time(terms: Mapping[str, Any]) -> float | None:
+    """The earliest ``time`` param of the interval terms (when the disturbance starts), or None."""
+    times = [float(t["params"]["time"]) for t in terms.values()
+             if (t.get("mode") == "interval" and (t.get("params") or {}).get("time") is not None)]
+    return min(times) if times else None
 
 
 def _short(value: Any) -> str:
@@ -84,34 +99,86 @@ def check_variants(base: Mapping[str, Any] | None, found: list[dict[str, Any]]) 
             raise ConfigError(f"robustness scenario {v['label']!r}: {message}") from None
 
 
-def run(models, make_factory, found: list[dict[str, Any]], speeds, episodes: int, steps: int, seed: int,
+ROW_KEYS = ("episodes", "steps", "survived_fraction", "mean_episode_length", "speed_error", "termination_reasons",
+            "max_lateral_offset_end", "recovered_fraction", "mean_recovery_time", "max_recovery_time", "recovery_times")
+
+
+def run(models, make_factory, found: list[dict[str, Any]], speeds, episodes: int, steps: int, seeds,
         progress: bool = True) -> list[dict[str, Any]]:
-    """One row per variant x speed; ``make_factory(randomization, speed)`` gives the env factory."""
+    """One row per variant x speed x seed; ``make_factory(variant, speed)`` gives the env factory."""
     from tqdm import tqdm
 
     from srbm.rl.eval_episodes import evaluate_episodes
 
     rows = []
-    cells = [(v, float(s)) for v in found for s in speeds]
-    for v, speed in tqdm(cells, desc="robustness", unit="cell", disable=not progress):
-        result = evaluate_episodes(models, make_factory(v, speed), speed, int(episodes), int(steps), seed=int(seed))
+    seeds = [int(seeds)] if isinstance(seeds, int) else [int(s) for s in seeds]
+    cells = [(v, float(s), seed) for v in found for s in speeds for seed in seeds]
+    for v, speed, seed in tqdm(cells, desc="robustness", unit="cell", disable=not progress):
+        n_steps = int(v.get("steps") or steps)
+        result = evaluate_episodes(models, make_factory(v, speed), speed, int(episodes), n_steps, seed=seed,
+                                   recover_after=v.get("recover_after"))
         rows.append({"scenario": v["scenario"], "variant": v["label"], "values": v["values"], "speed": speed,
-                     **{k: result[k] for k in ("episodes", "steps", "survived_fraction", "mean_episode_length",
-                                               "speed_error", "termination_reasons")}})
+                     "seed": seed, **{k: result.get(k) for k in ROW_KEYS}})
     return rows
 
 
+def _cells(rows: list[dict[str, Any]]) -> dict[tuple[str, float], list[dict[str, Any]]]:
+    """The rows of each (variant, speed), one per seed."""
+    out: dict[tuple[str, float], list[dict[str, Any]]] = {}
+    for r in rows:
+        out.setdefault((r["variant"], r["speed"]), []).append(r)
+    return out
+
+
+def _survival(cell: list[dict[str, Any]]) -> str:
+    values = [r["survived_fraction"] for r in cell]
+    text = f"{np.mean(values):.0%}"
+    if len(values) > 1:
+        text += f" [{min(values):.0%}–{max(values):.0%}]"
+    return text
+
+
 def table(rows: list[dict[str, Any]]) -> str:
-    """The rows as a Markdown table (one line per variant, one column per speed: survival, then
-    the mean |v̄x - v_cmd| of all episodes)."""
+    """The rows as a Markdown table: one line per variant, one column per speed with the survival
+    (the mean over seeds, and the range over them in brackets where there are several) and the
+    mean |v̄x - v_goal| in parentheses; then, for the variants with a disturbance time, the
+    recovery times, and for all, the largest lateral offset at the end."""
     speeds = sorted({r["speed"] for r in rows})
+    cells = _cells(rows)
+    labels = list(dict.fromkeys(r["variant"] for r in rows))
     head = "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " | all speeds |"
     lines = [head, "| --- |" + " --- |" * (len(speeds) + 1)]
-    for label in dict.fromkeys(r["variant"] for r in rows):
-        mine = {r["speed"]: r for r in rows if r["variant"] == label}
-        cells = [f"{mine[s]['survived_fraction']:.0%} ({mine[s]['speed_error']:.2f})" if s in mine else "" for s in speeds]
-        pooled = np.mean([mine[s]["survived_fraction"] for s in mine])
-        lines.append(f"| {label} | " + " | ".join(cells) + f" | {pooled:.0%} |")
+    for label in labels:
+        parts = []
+        for s in speeds:
+            cell = cells.get((label, s))
+            parts.append(f"{_survival(cell)} ({np.mean([r['speed_error'] for r in cell]):.2f})" if cell else "")
+        pooled = np.mean([r["survived_fraction"] for r in rows if r["variant"] == label])
+        lines.append(f"| {label} | " + " | ".join(parts) + f" | {pooled:.0%} |")
+    recover = [label for label in labels if any(r.get("recovery_times") is not None for r in rows
+                                                if r["variant"] == label)]
+    if recover:
+        lines += ["", ("Recovery of the commanded speed after the disturbance (full episodes): the fraction "
+                       "that recovered, mean / largest time (s)."), "",
+                  "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |",
+                  "| --- |" + " --- |" * len(speeds)]
+        for label in recover:
+            parts = []
+            for s in speeds:
+                times = [x for r in cells.get((label, s), []) for x in (r.get("recovery_times") or [])]
+                known = [x for x in times if x is not None]
+                parts.append(f"{len(known) / len(times):.0%}, {np.mean(known):.2f} / {max(known):.2f}"
+                             if known else ("none" if times else ""))
+            lines.append(f"| {label} | " + " | ".join(parts) + " |")
+    lines += ["", "Largest lateral offset of the CoM from the reference path at the end of a full episode (m).", "",
+              "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |", "| --- |" + " --- |" * len(speeds)]
+    for label in labels:
+        parts = []
+        for s in speeds:
+            ends = [r["max_lateral_offset_end"] for r in cells.get((label, s), []) if r.get("max_lateral_offset_end")
+                    is not None]
+            parts.append(f"{max(ends):.2f}" if ends else "")
+        lines.append(f"| {label} | " + " | ".join(parts) + " |")
     return "\n".join(lines)
 
 

@@ -223,6 +223,8 @@ class RobustnessConfig:
     speeds: list[float] = field(default_factory=lambda: [0.5, 1.0, 2.0, 3.0])
     episodes: int = 10
     steps: int = 250                # policy steps per episode (40 Hz: 6.25 s)
+    # evaluation seeds (each draws its own randomization and start states); null: the run's seed
+    seeds: Optional[list[int]] = None
     scenarios: dict[str, Any] = field(default_factory=dict)
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from srbm.errors import ConfigError
 from srbm.io import atomic_write_json, atomic_write_text
@@ -54,18 +54,21 @@ def robustness_task(cfg: DictConfig, out_dir: Path) -> dict:
     env_base = policy_env_config(run.env, state)
 
     def make_factory(variant, speed: float):
-        return env_factory(episode_env_configs(env_base, speed), state["reward"],
+        env = episode_env_configs(env_base, speed)
+        env = OmegaConf.to_container(OmegaConf.merge(env, variant["env"]), resolve=True) if variant["env"] else env
+        return env_factory(env, state["reward"],
                            robustness.scenario_randomization(run.randomization, variant), provider, run.mjcf,
                            state["model_config"], termination_cfg=run.termination)
 
+    seeds = [int(s) for s in rcfg.get("seeds") or [run.seed]]
     rows = robustness.run(models, make_factory, found, speeds, int(rcfg.get("episodes", 10)),
-                          int(rcfg.get("steps", 250)), run.seed, progress=bool(run.train.progress))
+                          int(rcfg.get("steps", 250)), seeds, progress=bool(run.train.progress))
     text = robustness.table(rows)
     out = Path(out_dir)
     atomic_write_text(out / "robustness.md", text + "\n")
     figure = robustness.plot(rows, out / "robustness.png")
     summary = {"task": "robustness", "checkpoint": str(path), "env_steps": int(state["env_steps"]),
-               "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "seed": run.seed,
+               "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "seeds": seeds,
                "episodes": int(rcfg.get("episodes", 10)), "steps": int(rcfg.get("steps", 250)),
                "plot": None if figure is None else str(figure), "rows": rows}
     atomic_write_json(out / "summary.json", summary)
