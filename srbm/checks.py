@@ -242,6 +242,33 @@ def check_env(env: Mapping) -> None:
             raise ConfigError(f"env.pd.centre={centre!r} must be one of {', '.join(sorted(ACTION_CENTRES))}")
 
 
+def check_env_events(env: Mapping, randomization: Mapping | None) -> None:
+    """The env settings of the robustness features (sensor noise, actuation delay, command rate,
+    terrain) and the events that need them, as one-line errors."""
+    from srbm.env.cassie_env import obs_slices
+
+    blocks = obs_slices()
+    noise = _get(env, "observation.noise")
+    for name in noise if isinstance(noise, Mapping) else ():
+        if name not in blocks:
+            raise ConfigError(f"env.observation.noise.{name}: no such observation block ({', '.join(blocks)})")
+    latency, timestep, policy_hz = (_get(env, k) for k in ("action_latency", "sim.timestep", "rates.policy_hz"))
+    if latency is not _ABSENT and _finite(latency) and _finite(timestep) and _finite(policy_hz):
+        steps = latency / timestep
+        if latency < 0 or abs(steps - round(steps)) > 1e-6 or latency * policy_hz >= 1:
+            raise ConfigError(f"env.action_latency={latency!r} must be a whole number of physics steps "
+                              f"(env.sim.timestep={timestep!r}) below one policy step")
+    for key in ("command.rate", "command.quantum"):
+        value = _get(env, key)
+        if value is not _ABSENT and not (_finite(value) and value > 0):
+            raise ConfigError(f"env.{key}={value!r} must be > 0")
+    terrain = _get(env, "terrain.enabled")
+    for name, term in dict((randomization or {}).get("terms", {}) or {}).items():
+        if term.get("func") == "terrain" and terrain is not True:
+            raise ConfigError(f"randomization.terms.{name} (terrain) shapes a height-field floor: "
+                              "add env.terrain.enabled=true")
+
+
 def check_randomization(randomization: Mapping | None) -> None:
     """Every event term draws a positive factor or friction from ``params.range``."""
     for name, term in dict((randomization or {}).get("terms", {}) or {}).items():

@@ -86,3 +86,33 @@ def test_a_push_gives_the_robot_force_times_duration_of_momentum():
     # step instead of on whole steps, or to one step too many, would be off by 25 %
     np.testing.assert_allclose(gained, np.broadcast_to(expected, gained.shape), rtol=0, atol=2e-3 * force * duration)
     assert np.all(np.abs(momentum["free"][:, :2]) < 1e-3)      # no horizontal force on the twin
+
+
+def test_random_pushes_come_at_the_stated_rate_with_their_drawn_impulse():
+    """``random_pushes`` on a stand-in sim: about one push per mean_interval after ``after``,
+    one at a time, each held for its drawn duration: the wrench integrates to force x duration,
+    the force within its range; a new episode (t back to 0) drops a push in progress."""
+    from srbm.env.randomization import random_pushes
+
+    sim = SimpleNamespace(substeps=[50], base=SimpleNamespace(opt=SimpleNamespace(timestep=0.0005)),
+                          datas=[SimpleNamespace(xfrc_applied=np.zeros((2, 6)))], layout=SimpleNamespace(pelvis_body=1))
+    rng = np.random.default_rng(1)
+    step, impulses, current, t = 0.025, [], None, 0.0
+    for _ in range(40_000):                                   # 1000 s
+        random_pushes(sim, 0, rng, t=t, force=[50, 250], duration=[0.05, 0.2], mean_interval=4.0, after=1.0)
+        push = sim._random_pushes[0]
+        f = sim.datas[0].xfrc_applied[1, :2].copy()
+        if push is not None and push is not current:
+            current = push
+            impulses.append([np.hypot(push[2], push[3]), push[1] - push[0], 0.0])
+        if push is not None:
+            impulses[-1][2] += np.linalg.norm(f) * step
+        else:
+            assert not f.any()
+        t += step
+    impulses = np.array(impulses)
+    assert 180 < len(impulses) < 280                          # (1000 s minus the pushes) / 4 s
+    assert impulses[:, 0].min() >= 50 and impulses[:, 0].max() <= 250
+    np.testing.assert_allclose(impulses[:-1, 2], impulses[:-1, 0] * impulses[:-1, 1], rtol=1e-9)   # the last may run on
+    random_pushes(sim, 0, rng, t=0.0, mean_interval=1e9)      # a new episode: nothing left over
+    assert sim._random_pushes[0] is None and not sim.datas[0].xfrc_applied.any()

@@ -12,6 +12,14 @@ from conftest import REPO, cassie_xml, run_cli
 POLICY = REPO / "policies" / "run_reference.pt"
 
 
+def only(*names: str) -> list[str]:
+    """Overrides that drop every scenario of conf/robustness/default.yaml but ``names``."""
+    from omegaconf import OmegaConf
+
+    declared = OmegaConf.load(REPO / "conf" / "robustness" / "default.yaml").scenarios
+    return [f"~robustness.scenarios.{n}" for n in declared if n not in names]
+
+
 def test_pushes_that_topple_and_pushes_that_do_not(reference_library, tmp_path):
     """run_reference.pt at 1 m/s: no push (force 0) changes nothing against the plain scenario;
     1500 N for 0.2 s (300 N s, ~9 m/s on 33 kg) topples it from behind and from the side. The
@@ -20,8 +28,7 @@ def test_pushes_that_topple_and_pushes_that_do_not(reference_library, tmp_path):
     proc = run_cli("task=robustness", f"checkpoint={POLICY}", "robustness.speeds=[1.0]", "robustness.episodes=2",
                    "robustness.steps=100", "robustness.scenarios.push.grid={push: {force: [0, 1500], direction_deg: [0, 90]}}",
                    "robustness.scenarios.push.terms.push.params.time=1.0",
-                   "robustness.scenarios.push.terms.push.params.duration=0.2", "~robustness.scenarios.friction",
-                   "~robustness.scenarios.speed_step", "~robustness.scenarios.mass", "~robustness.scenarios.long",
+                   "robustness.scenarios.push.terms.push.params.duration=0.2", *only("plain", "push"),
                    "train.progress=false", f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}",
                    f"hydra.run.dir={out}")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -36,6 +43,19 @@ def test_pushes_that_topple_and_pushes_that_do_not(reference_library, tmp_path):
     assert lengths["push force=1500 direction_deg=0"] > 40           # it ran until the push (1 s = 40 steps)
     assert "| push force=1500 direction_deg=90 | 0% " in (out / "robustness.md").read_text()
     assert (out / "robustness.png").stat().st_size > 10_000
+    # the recording of each variant; the push drawn as an arrow of 1500 N / PUSH_ARROW_N m, into
+    # the pelvis from its right (+y), while the push lasts (1.0-1.2 s)
+    from test_viz_cassie import read_rrd, timed
+
+    from srbm.viz.robustness_recordings import PUSH_ARROW_N
+
+    assert set(summary["recordings"]) == set(survival)
+    chunks = read_rrd(summary["recordings"]["push force=1500 direction_deg=90"])
+    times, vectors = timed(chunks["/robustness/robot/world/push"], "Arrows3D:vectors")
+    shown = [(t, np.array(v[0])) for t, v in zip(times, vectors) if v]
+    assert shown and all(1.0 - 1e-9 <= t <= 1.2 + 0.026 for t, _ in shown)
+    np.testing.assert_allclose(shown[1][1], [0.0, 1500 / PUSH_ARROW_N, 0.0], atol=1e-6)
+    assert "/robustness/robot/world/push" not in read_rrd(summary["recordings"]["plain"])
 
 
 def test_a_speed_step_a_long_episode_and_two_seeds(reference_library, tmp_path):
@@ -44,8 +64,8 @@ def test_a_speed_step_a_long_episode_and_two_seeds(reference_library, tmp_path):
     others) runs that long; two seeds give two rows per cell, pooled in the table with their range."""
     out = tmp_path / "rob"
     proc = run_cli("task=robustness", f"checkpoint={POLICY}", "robustness.speeds=[2.0]", "robustness.episodes=2",
-                   "robustness.steps=240", "robustness.seeds=[0,1]", "~robustness.scenarios.push",
-                   "~robustness.scenarios.friction", "~robustness.scenarios.mass",
+                   "robustness.steps=240", "robustness.seeds=[0,1]", "robustness.record=false",
+                   *only("plain", "speed_step", "long"),
                    "robustness.scenarios.speed_step.grid.speed_step.to=[0.5]",
                    "robustness.scenarios.speed_step.terms.speed_step.params.time=1.0",
                    "robustness.scenarios.long.env.episode_steps=300", "robustness.scenarios.long.steps=300",
@@ -92,6 +112,9 @@ def test_recovery_time_is_when_the_averaged_speed_stays_within_the_tolerance():
     ("+robustness.scenarios.push.grid.pusj={force: [1]}", "no term 'pusj'"),
     ("robustness.scenarios.push.terms.push.func=psh", "psh"),
     ("robustness.speeds=[]", "robustness.speeds is empty"),
+    ("robustness.scenarios.bumps.env.terrain.enabled=false", "add env.terrain.enabled=true"),
+    ("+robustness.scenarios.long.env.episode_step=5", "episode_step"),
+    ("robustness.scenarios.latency.grid.env.action_latency=[0.0013]", "env.action_latency=0.0013"),
 ])
 def test_a_bad_scenario_is_one_line(tmp_path, override, message):
     proc = run_cli("task=robustness", f"checkpoint={POLICY}", override, f"hydra.run.dir={tmp_path / 'r'}")

@@ -34,3 +34,22 @@ scenarios:
   long:                       # 1000-step episodes (25 s): the drift from the reference path
     env: {episode_steps: 1000}
     steps: 1000
+  sensor_noise:               # Gaussian noise on the gyro and the joint encoders' velocities (std)
+    env: {observation: {noise: {pelvis_angular_velocity: 0.1, motor_velocity: 0.5}}}
+    grid:
+      env: {observation.noise.pelvis_angular_velocity: [0.1, 0.3], observation.noise.motor_velocity: [0.5, 1.5]}
+  latency:                    # the set-points take effect this long into each 25 ms step
+    grid:
+      env: {action_latency: [0.005, 0.01, 0.02]}
+  bumps:                      # random bumps of +-amplitude on a 0.3 m grid (a height-field floor)
+    env: {terrain: {enabled: true}}
+    terms:
+      terrain: {func: terrain, params: {amplitude: 0.03, bump_size: 0.3}}
+    grid:
+      terrain: {amplitude: [0.02, 0.03, 0.05]}
+  step:                       # a step up (+) or down (-) 2 m ahead of the start
+    env: {terrain: {enabled: true}}
+    terms:
+      terrain: {func: terrain, params: {amplitude: 0.0, step_height: 0.05, step_at: 2.0}}
+    grid:
+      terrain: {step_height: [-0.1, -0.05, 0.05, 0.1]}

@@ -23,6 +23,12 @@ Observation (``"observation"``, 44 float32; :data:`OBS_LAYOUT`)::
     [41]    commanded speed (m/s)
     [42:44] clock: sin(2 pi phase), cos(2 pi phase), phase in [0, 1) of the looped reference
 
+Sensor noise: ``observation.noise`` adds zero-mean Gaussian noise of a stated standard deviation
+to named blocks of the observation, drawn from each robot's generator. Actuation delay:
+``action_latency`` (s) holds the previous step's set-points for that long into each step.
+Uneven ground: ``terrain.enabled`` makes the floor a height field, shaped at each reset by a
+``terrain`` event and placed with its origin at the robot's start (:mod:`srbm.env.terrain`).
+
 Episode: ``episode_steps`` (250) policy steps, then ``truncated``. At each reset a robot
 (1) applies the ``reset`` randomization terms, (2) draws its commanded speed uniformly from
 ``command.speed_range`` (default: the provider's range) unless ``command.speed`` fixes it, and
@@ -64,9 +70,11 @@ from srbm.env.actions import ACTION_CENTRES
 from srbm.env.commands import SpeedCommands
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
+from srbm.env.terrain import Terrain
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import CassieLayout, build_model
 from srbm.env.schema import EnvConfig
+from srbm.cassie_model import resolve_mjcf
 from srbm.env.sim import BatchedCassie, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
@@ -126,6 +134,14 @@ class CassieEnv(EnvBase):
         self.num_envs = int(num_envs)
         cfg = self.cfg
 
+        terrain = Terrain.from_config(cfg.terrain) if cfg.terrain.enabled else None
+        if terrain is not None:
+            if model is not None:
+                raise ValueError("env.terrain builds its own model from robot.mjcf: pass mjcf, not model")
+            path = resolve_mjcf(mjcf)
+            if path is None:
+                raise ValueError("env.terrain needs a model file (robot.mjcf or SRBM_CASSIE_MJCF), not Menagerie's")
+            model = terrain.build(path)
         model = build_model(mjcf) if model is None else copy.deepcopy(model)
         simc = cfg.sim
         substeps = 1.0 / (float(simc.timestep) * float(cfg.rates.policy_hz))
@@ -137,12 +153,24 @@ class CassieEnv(EnvBase):
                       tolerance=float(simc.tolerance), integrator=str(simc.integrator))
         self.dt_sim = model.opt.timestep
         self.layout = CassieLayout.from_model(model)
+        self.terrain = terrain
         self.pd_kp = _per_motor(cfg.pd.kp, "kp")
         self.sim = BatchedCassie(
             model, self.layout, self.num_envs, kp=self.pd_kp,
             kd=_per_motor(cfg.pd.kd, "kd"), substeps=int(round(substeps)),
             foot_point=list(cfg.observation.foot_point),
             max_joint_velocity=float(simc.max_joint_velocity))
+        self.sim.terrain = terrain
+        latency = float(cfg.action_latency) / self.dt_sim
+        if not (abs(latency - round(latency)) < 1e-6 and 0 <= round(latency) < self.sim.base_substeps):
+            raise ValueError(f"env.action_latency={cfg.action_latency} s must be a whole number of physics steps "
+                             f"({self.dt_sim:g} s) below one policy step")
+        self.sim.latency_substeps = int(round(latency))
+        slices = obs_slices()
+        unknown = [k for k in cfg.observation.noise if k not in slices]
+        if unknown:
+            raise ValueError(f"env.observation.noise.{unknown[0]}: no such observation block ({', '.join(slices)})")
+        self._obs_noise = [(slices[k], float(std)) for k, std in cfg.observation.noise.items() if float(std) > 0]
         self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale")
         # a synthetic provider (a test double) has no full-body states: actions centre on standing
         centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
@@ -321,6 +349,8 @@ class CassieEnv(EnvBase):
         targets = self.sim.nominal_motor
         if self.action_centre_name != "standing" and r0.get("qpos") is not None:
             targets = np.asarray(r0["qpos"], float)[self.layout.motor_qpos]
+        if self.terrain is not None:      # the terrain's origin at the start (srbm.env.terrain)
+            self.terrain.place(self.sim.models[i], self.layout.floor_geom, float(qpos[self.layout.pelvis_qpos_pos[0]]))
         self.sim.reset(i, qpos, qvel, targets)
 
         self._speed[i] = speed
@@ -425,6 +455,9 @@ class CassieEnv(EnvBase):
             state.qpos[:, lay.passive_qpos], state.qvel[:, lay.passive_dof],
             state.speed[:, None], np.sin(2 * np.pi * phase)[:, None], np.cos(2 * np.pi * phase)[:, None],
         ], axis=1)
+        for block, std in self._obs_noise:      # sensor noise, from each robot's generator
+            width = block.stop - block.start
+            obs[:, block] += std * np.stack([rng.standard_normal(width) for rng in self._rngs])
         return np.where(np.isfinite(obs), obs, 0.0).astype(np.float32)
 
     def _termination(self, state: StepState, diverged: np.ndarray, reward: np.ndarray | None = None) -> np.ndarray:

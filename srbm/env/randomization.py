@@ -27,8 +27,12 @@ the previous draw. What each term changes, exactly:
   set. The force is held over whole policy steps: a step that overlaps the window by a fraction
   f of its length gets f x force, so the impulse is force x duration exactly whatever the
   (randomized) step length.
+* ``random_pushes`` (interval)  training's pushes: after ``after`` s, one starts at a step with
+  probability ``step / mean_interval``, force, direction (uniform) and duration drawn, applied
+  like ``push``.
 * ``speed_step``, ``speed_changes`` (interval)  changes of the commanded speed mid-episode:
   :mod:`srbm.env.commands`.
+* ``terrain`` (reset)  bumps and a step in a height-field floor: :mod:`srbm.env.terrain`.
 """
 
 from __future__ import annotations
@@ -113,6 +117,31 @@ def push(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, force: float 
         wrench[1] = scale * np.sin(angle)
 
 
+@EVENT_TERMS.register("random_pushes")
+def random_pushes(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, force=(50.0, 250.0),
+                  duration=(0.05, 0.2), mean_interval: float = 3.0, after: float = 1.0) -> None:
+    """Training's pushes (mode ``interval``): after ``after`` s, a push starts at a policy step
+    with probability ``step / mean_interval``, of a force uniform in ``force`` N towards a uniform
+    direction for a duration uniform in ``duration`` s, applied like ``push``; one at a time."""
+    step = float(sim.substeps[i]) * float(sim.base.opt.timestep)
+    start, end = float(t), float(t) + step
+    pushes = sim.__dict__.setdefault("_random_pushes", {})
+    current = pushes.get(i)
+    if current is not None and (current[0] > start or current[1] <= start):
+        current = None                            # over, or left from an earlier episode
+    if current is None and start >= float(after) and rng.uniform() < step / float(mean_interval):
+        angle = rng.uniform(0.0, 2 * np.pi)
+        magnitude = _uniform(rng, force)
+        current = (start, start + _uniform(rng, duration), magnitude * np.cos(angle), magnitude * np.sin(angle))
+    pushes[i] = current
+    wrench = sim.datas[i].xfrc_applied[sim.layout.pelvis_body]
+    wrench[:] = 0.0
+    if current is not None:
+        overlap = max(0.0, min(end, current[1]) - max(start, current[0]))
+        wrench[0] = current[2] * overlap / step
+        wrench[1] = current[3] * overlap / step
+
+
 def friction_geoms(model, floor: int) -> np.ndarray:
     """The floor and every geom that can collide with it."""
     ct, ca = model.geom_contype, model.geom_conaffinity
@@ -149,3 +178,4 @@ class RandomizationManager(TermManager):
 
 
 from srbm.env import commands as _commands  # noqa: F401  (registers the command events)
+from srbm.env import terrain as _terrain  # noqa: F401  (registers the terrain event)

@@ -72,6 +72,9 @@ class ObservationConfig:
     # foot point in the foot body's frame (the simulator's `left-foot-pt` site): the "estimated
     # foot position" of the observation and the foot of the foot-position rewards
     foot_point: list[float] = field(default_factory=lambda: [0.01965, 0.05375, 0.0])
+    # sensor noise: a block of the observation (OBS_LAYOUT's names, srbm/env/cassie_env.py) ->
+    # the standard deviation of zero-mean Gaussian noise added to it at every step (its units)
+    noise: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -91,6 +94,19 @@ class CommandConfig:
 
 
 @dataclass
+class TerrainConfig:
+    """The floor as a height field (srbm/env/terrain.py), shaped by the `terrain` event."""
+
+    enabled: bool = False
+    length: float = 100.0        # m along x, from `back` m behind the robot's start
+    width: float = 10.0          # m along y, centred on y = 0
+    resolution: float = 0.1      # m per cell
+    back: float = 5.0
+    max_height: float = 0.25     # m above z = 0 the field can reach
+    max_depth: float = 0.15      # m below
+
+
+@dataclass
 class EnvConfig:
     name: str = "cassie"
     backend: str = "mujoco"      # srbm.env.ENV_BACKENDS: mujoco (CPU, batched in one process)
@@ -101,6 +117,10 @@ class EnvConfig:
     init: InitConfig = field(default_factory=InitConfig)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     command: CommandConfig = field(default_factory=CommandConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    # actuation delay (s, a whole number of physics steps below one policy step): a step's new
+    # set-points take effect this long after the step starts; the previous ones hold until then
+    action_latency: float = 0.0
     # reference clock: width (s) of the box filter that turns the reference's 0/1 contact
     # schedule into the piecewise-linear clock of the clock reward (the ramp width)
     clock_smoothing: float = 0.05

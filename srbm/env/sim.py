@@ -99,6 +99,7 @@ class BatchedCassie:
         self.datas = [mujoco.MjData(m) for m in self.models]
         self.base_substeps = int(substeps)
         self.substeps = np.full(self.num, self.base_substeps, dtype=int)
+        self.latency_substeps = 0          # physics steps of the old set-points before the new ones
         self.foot_point = np.asarray(foot_point, float)
         self.rest_offset = foot_rest_offset(model, layout, self.foot_point)
         self.max_joint_velocity = float(max_joint_velocity)
@@ -151,14 +152,20 @@ class BatchedCassie:
         """
         ctrl = self.ctrl_for(targets)
         diverged = np.zeros(self.num, dtype=bool)
+        late = self.latency_substeps
         for i in range(self.num):
             m, d = self.models[i], self.datas[i]
-            if self._act_is_range:
-                d.ctrl[:] = ctrl[i]
-            else:
-                d.ctrl[self._act] = ctrl[i]
             try:
-                mujoco.mj_step(m, d, nstep=int(self.substeps[i]))
+                nstep = int(self.substeps[i])
+                if late:
+                    delay = min(late, nstep - 1)
+                    mujoco.mj_step(m, d, nstep=delay)      # the previous step's set-points still hold
+                    nstep -= delay
+                if self._act_is_range:
+                    d.ctrl[:] = ctrl[i]
+                else:
+                    d.ctrl[self._act] = ctrl[i]
+                mujoco.mj_step(m, d, nstep=nstep)
                 # MuJoCo warns (and resets the data) on NaN / huge qpos, qvel, qacc; the speed
                 # check also catches a NaN (a comparison with NaN is false)
                 bad = (int(d.warning.number.sum()) > self._warnings[i]

@@ -43,7 +43,7 @@ from srbm.rl.models import Models
 LEG_CHAIN = ("hip-pitch", "knee", "shin", "tarsus", "foot")
 FRAME_KEYS = ("t", "com", "com_vel", "pelvis_pos", "pelvis_quat", "angmom_body", "foot_pos", "foot_force",
               "reward", "ref_p", "ref_q", "ref_v", "ref_w", "ref_L", "ref_foot_pos", "ref_foot_force",
-              "ref_contact", "ref_mode", "bodies", "qpos")
+              "ref_contact", "ref_mode", "bodies", "qpos", "push_force", "speed_goal")
 NO_RANDOMIZATION = {"name": "none", "terms": {}}
 
 
@@ -73,7 +73,9 @@ def rollout(models: Models, env_factory, speed: float, steps: int, seed: int = 0
                    terminated=episode.reason > 0,
                    termination_reason=reasons[episode.reason] if 0 <= episode.reason < len(reasons)
                    else str(episode.reason),
-                   reference=base.references()[0], chains=chains, model=model)
+                   reference=base.references()[0], chains=chains, model=model,
+                   terrain=None if base.terrain is None else (base.terrain, base.terrain.heights(model),
+                                                              float(model.geom_pos[base.layout.floor_geom, 0])))
         return out
     finally:
         env.close()
@@ -92,6 +94,9 @@ def _frame(base, td, action) -> dict[str, Any]:
         "ref_L": ref["angular_momentum"][0], "ref_foot_pos": ref["foot_pos"][0],
         "ref_foot_force": ref["foot_force"][0], "ref_contact": ref["contact"][0], "ref_mode": ref["mode_index"][0],
         "bodies": base.sim.datas[0].xpos.copy(), "qpos": base.sim.datas[0].qpos.copy(),
+        # the push on the pelvis during the step (xfrc_applied, world frame, N) and the speed asked for
+        "push_force": base.sim.datas[0].xfrc_applied[base.layout.pelvis_body, :3].copy(),
+        "speed_goal": float(base.speed_goal[0]),
     }
 
 

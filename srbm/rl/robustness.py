@@ -6,7 +6,8 @@ A scenario (``conf/robustness/default.yaml``) is event terms of :mod:`srbm.env.r
 added to the run's ``randomization`` group (a term of the same name replaces the group's), a
 ``grid`` of their params, ``{term: {param: [values]}}`` (every combination is one variant), and
 optionally ``env`` (env settings of its own, e.g. ``{episode_steps: 1000}``) and ``steps`` (its
-episode length, else ``robustness.steps``). Each variant x speed x seed runs ``episodes``
+episode length, else ``robustness.steps``). The grid's key ``env`` crosses env settings by their
+dotted names instead, e.g. ``{env: {action_latency: [0.005, 0.01]}}``. Each variant x speed x seed runs ``episodes``
 randomized episodes (:func:`srbm.rl.eval_episodes.evaluate_episodes`: the training start states,
 the policy's deterministic action, every robot's first episode, cut at ``steps``; the seed draws
 the randomization and the start states). A row gives the survival fraction (episodes that last
@@ -42,7 +43,7 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
         terms = copy.deepcopy(dict(spec.get("terms") or {}))
         axes = []
         for term, params in dict(spec.get("grid") or {}).items():
-            if term not in terms:
+            if term != "env" and term not in terms:
                 raise ConfigError(f"robustness.scenarios.{name}.grid.{term}: no term {term!r} in its terms "
                                   f"({', '.join(terms) or 'none'})")
             for param, values in dict(params or {}).items():
@@ -52,15 +53,25 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
                 axes.append((term, param, values))
         for combo in itertools.product(*[a[2] for a in axes]) if axes else [()]:
             t = copy.deepcopy(terms)
+            env = copy.deepcopy(dict(spec.get("env") or {}))
             values = {}
             for (term, param, _), value in zip(axes, combo):
-                t[term].setdefault("params", {})[param] = value
+                if term == "env":
+                    _set_dotted(env, str(param), value)
+                else:
+                    t[term].setdefault("params", {})[param] = value
                 values[f"{term}.{param}"] = value
-            label = name + "".join(f" {k.split('.', 1)[1]}={_short(v)}" for k, v in values.items())
-            out.append({"scenario": name, "label": label, "values": values, "terms": t,
-                        "env": copy.deepcopy(dict(spec.get("env") or {})), "steps": spec.get("steps"),
-                        "recover_after": disturbance_time(t)})
+            label = name + "".join(f" {k.rsplit('.', 1)[1]}={_short(v)}" for k, v in values.items())
+            out.append({"scenario": name, "label": label, "values": values, "terms": t, "env": env,
+                        "steps": spec.get("steps"), "recover_after": disturbance_time(t)})
     return out
+
+
+def _set_dotted(tree: dict[str, Any], dotted: str, value: Any) -> None:
+    *parents, leaf = dotted.split(".")
+    for key in parents:
+        tree = tree.setdefault(key, {})
+    tree[leaf] = copy.deepcopy(value)
 
 
 def disturbance_time(terms: Mapping[str, Any]) -> float | None:
@@ -84,18 +95,28 @@ def scenario_randomization(base: Mapping[str, Any] | None, variant: Mapping[str,
     return out
 
 
-def check_variants(base: Mapping[str, Any] | None, found: list[dict[str, Any]]) -> None:
-    """Every variant's terms build (known funcs, params that fit their signatures): one line each."""
-    from srbm.checks import check_randomization
+def check_variants(base: Mapping[str, Any] | None, found: list[dict[str, Any]],
+                   env: Mapping[str, Any] | None = None) -> None:
+    """Every variant's terms build (known funcs, params that fit their signatures) and fit its env
+    settings (``env``: the run's, under the variant's own): one line each."""
+    from srbm.checks import check_env_events, check_randomization
     from srbm.env.randomization import RandomizationManager
+
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from srbm.env.schema import EnvConfig
 
     for v in found:
         rand = scenario_randomization(base, v)
         try:
             check_randomization(rand)
             RandomizationManager(rand)
-        except (TypeError, KeyError, ValueError) as exc:
-            message = exc.args[0] if exc.args else str(exc)
+            OmegaConf.merge(OmegaConf.structured(EnvConfig), v["env"])
+            check_env_events(OmegaConf.to_container(OmegaConf.merge(dict(env or {}), v["env"])), rand)
+        except (TypeError, KeyError, ValueError, OmegaConfBaseException) as exc:
+            message = str(exc).splitlines()[0] if isinstance(exc, OmegaConfBaseException) else (
+                exc.args[0] if exc.args else str(exc))
             raise ConfigError(f"robustness scenario {v['label']!r}: {message}") from None
 
 
@@ -136,6 +157,25 @@ def _survival(cell: list[dict[str, Any]]) -> str:
     if len(values) > 1:
         text += f" [{min(values):.0%}–{max(values):.0%}]"
     return text
+
+
+def record(models, make_factory, found: list[dict[str, Any]], speed: float, steps: int, seed: int,
+           out_dir: Path) -> dict[str, str]:
+    """One episode of each variant at ``speed`` to ``out_dir/<variant>.rrd``
+    (:func:`srbm.viz.robustness_recordings.record_scenario_rollout`); variant label -> file."""
+    import re
+
+    from srbm.rl.evaluate import rollout
+    from srbm.viz.robustness_recordings import record_scenario_rollout
+
+    out = {}
+    for v in found:
+        r = rollout(models, make_factory(v, speed), speed, int(v.get("steps") or steps), seed=seed)
+        name = re.sub(r"[^A-Za-z0-9_.=-]+", "_", v["label"]).strip("_")
+        path = record_scenario_rollout(r, Path(out_dir) / f"{name}.rrd", title=f"{v['label']} at {speed:g} m/s")
+        if path is not None:
+            out[v["label"]] = str(path)
+    return out
 
 
 def table(rows: list[dict[str, Any]]) -> str:

@@ -225,6 +225,9 @@ class RobustnessConfig:
     steps: int = 250                # policy steps per episode (40 Hz: 6.25 s)
     # evaluation seeds (each draws its own randomization and start states); null: the run's seed
     seeds: Optional[list[int]] = None
+    # a Rerun recording of one episode (robot 0, the first seed) per variant at the fastest speed:
+    # recordings/<variant>.rrd with the push drawn as an arrow and the terrain as a mesh
+    record: bool = True
     scenarios: dict[str, Any] = field(default_factory=dict)
 
 

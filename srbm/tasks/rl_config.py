@@ -30,6 +30,7 @@ def check_rl_run(run: RLRun) -> None:
     """The values of the env, randomization and reward groups (one-line config errors)."""
     checks.check_env(run.env)
     checks.check_randomization(run.randomization)
+    checks.check_env_events(run.env, run.randomization)
     checks.check_reward(run.reward)
     checks.check_train(run.train)
 

@@ -5,8 +5,10 @@
 
 The work is :mod:`srbm.rl.robustness`; this command checks the scenarios, loads the policy (its
 networks, reward and ``env.pd`` from the file, the environment from the command) and writes
-``summary.json`` (every row), ``robustness.md`` (the table) and ``robustness.png`` (survival
-against each scenario's first grid param) into the run directory.
+``summary.json`` (every row), ``robustness.md`` (the table), ``robustness.png`` (survival
+against each scenario's first grid param) and ``recordings/<variant>.rrd`` (one episode of each
+variant in Rerun, the push drawn as an arrow; ``robustness.record=false``: none) into the run
+directory.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def robustness_task(cfg: DictConfig, out_dir: Path) -> dict:
     found = robustness.variants(rcfg.get("scenarios"))
     if not found:
         raise ConfigError("robustness.scenarios is empty")
-    robustness.check_variants(run.randomization, found)
+    robustness.check_variants(run.randomization, found, run.env)
     provider = rl_provider(cfg, run)
     lo, hi = provider.speed_range
     bad = [s for s in speeds if not lo - 1e-9 <= s <= hi + 1e-9]
@@ -65,12 +67,16 @@ def robustness_task(cfg: DictConfig, out_dir: Path) -> dict:
                           int(rcfg.get("steps", 250)), seeds, progress=bool(run.train.progress))
     text = robustness.table(rows)
     out = Path(out_dir)
+    recordings = {}
+    if bool(rcfg.get("record", True)):
+        recordings = robustness.record(models, make_factory, found, max(speeds), int(rcfg.get("steps", 250)),
+                                       seeds[0], out / "recordings")
     atomic_write_text(out / "robustness.md", text + "\n")
     figure = robustness.plot(rows, out / "robustness.png")
     summary = {"task": "robustness", "checkpoint": str(path), "env_steps": int(state["env_steps"]),
                "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "seeds": seeds,
                "episodes": int(rcfg.get("episodes", 10)), "steps": int(rcfg.get("steps", 250)),
-               "plot": None if figure is None else str(figure), "rows": rows}
+               "plot": None if figure is None else str(figure), "recordings": recordings, "rows": rows}
     atomic_write_json(out / "summary.json", summary)
     print(text)
     return summary
