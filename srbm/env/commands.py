@@ -33,7 +33,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from srbm.env.randomization import EVENT_TERMS
+from srbm.env.events import EVENT_TERMS
 
 
 class SpeedCommands:

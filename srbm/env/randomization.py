@@ -43,12 +43,12 @@ from typing import Any, Callable, Mapping
 import mujoco
 import numpy as np
 
+from srbm.env.events import CONTEXT, EVENT_TERMS, MODES
 from srbm.env.manager import TermManager
-from srbm.registry import Registry
 
-EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
-MODES = ("startup", "reset", "interval")
-CONTEXT = ("t", "commands")     # keywords the env passes to the terms that take them
+# the command and terrain modules register their events into the same registry
+from srbm.env import commands as _commands  # noqa: F401
+from srbm.env import terrain as _terrain  # noqa: F401
 
 
 def _uniform(rng: np.random.Generator, lo_hi, size=None):
@@ -176,6 +176,3 @@ class RandomizationManager(TermManager):
                 extra = {k: context[k] for k in self._takes[id(term)] if k in context}
                 term.func(sim, i, rng, **extra, **term.params)
 
-
-from srbm.env import commands as _commands  # noqa: F401  (registers the command events)
-from srbm.env import terrain as _terrain  # noqa: F401  (registers the terrain event)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from srbm.env.randomization import EVENT_TERMS
+from srbm.env.events import EVENT_TERMS
 
 HFIELD = "terrain"
 
