@@ -245,11 +245,11 @@ def check_env(env: Mapping) -> None:
 def check_env_events(env: Mapping, randomization: Mapping | None) -> None:
     """The env settings of the robustness features (sensor noise, actuation delay, command rate,
     terrain) and the events that need them, as one-line errors."""
-    from srbm.env.cassie_env import obs_slices
-
-    blocks = obs_slices()
     noise = _get(env, "observation.noise")
     for name in noise if isinstance(noise, Mapping) else ():
+        from srbm.env.cassie_env import obs_slices      # (imports torch: only when there is noise to check)
+
+        blocks = obs_slices()
         if name not in blocks:
             raise ConfigError(f"env.observation.noise.{name}: no such observation block ({', '.join(blocks)})")
     latency, timestep, policy_hz = (_get(env, k) for k in ("action_latency", "sim.timestep", "rates.policy_hz"))
