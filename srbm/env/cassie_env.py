@@ -294,14 +294,9 @@ class CassieEnv(EnvBase):
             self._ref_batch = (ReferenceBatch(refs, self.clock_smoothing), np.asarray(which))
         batch, which = self._ref_batch
         out = batch.at(t, which)
-        if self._shifted:
-            out["p"] = out["p"] + self._ref_offset
-            out["foot_pos"] = out["foot_pos"] + self._ref_offset[:, None, :]
+        out["p"] = out["p"] + self._ref_offset
+        out["foot_pos"] = out["foot_pos"] + self._ref_offset[:, None, :]
         return out
-
-    @property
-    def _shifted(self) -> bool:
-        return bool(self._ref_offset.any())
 
     def _follow_commands(self) -> None:
         """Advance the commanded speeds by one step; switch the reference of every robot whose

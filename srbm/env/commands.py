@@ -33,7 +33,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from srbm.env.events import EVENT_TERMS
+from srbm.env.events import EVENT_TERMS, step_length
 
 
 class SpeedCommands:
@@ -84,10 +84,6 @@ class SpeedCommands:
         return float(min(max(round(self.speed[i] / self.quantum) * self.quantum, lo), hi))
 
 
-def _step_length(sim, i: int) -> float:
-    return float(sim.substeps[i]) * float(sim.base.opt.timestep)
-
-
 @EVENT_TERMS.register("speed_step")
 def speed_step(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, commands: SpeedCommands | None = None,
                time: float = 2.0, to: float = 0.5, ramp: float = 0.0) -> None:
@@ -95,7 +91,7 @@ def speed_step(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, command
     del rng
     if commands is None:
         raise ValueError("speed_step is an interval event: it needs the env's commands")
-    if float(t) <= float(time) < float(t) + _step_length(sim, i):
+    if float(t) <= float(time) < float(t) + step_length(sim, i):
         commands.request(i, float(to), float(ramp))
 
 
@@ -107,6 +103,6 @@ def speed_changes(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, comm
         raise ValueError("speed_changes is an interval event: it needs the env's commands")
     if float(t) < float(after):
         return
-    if rng.uniform() < _step_length(sim, i) / float(mean_interval):
+    if rng.uniform() < step_length(sim, i) / float(mean_interval):
         lo, hi = commands.speed_range if range is None else (float(range[0]), float(range[1]))
         commands.request(i, float(rng.uniform(lo, hi)), float(ramp))

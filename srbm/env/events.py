@@ -13,3 +13,8 @@ from srbm.registry import Registry
 EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
 MODES = ("startup", "reset", "interval")
 CONTEXT = ("t", "commands")     # keywords the env passes to the terms that take them
+
+
+def step_length(sim, i: int) -> float:
+    """Robot ``i``'s current policy step in seconds (its substeps, randomized by ``policy_rate``)."""
+    return float(sim.substeps[i]) * float(sim.base.opt.timestep)

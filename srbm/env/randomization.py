@@ -38,12 +38,12 @@ the previous draw. What each term changes, exactly:
 from __future__ import annotations
 
 import inspect
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import mujoco
 import numpy as np
 
-from srbm.env.events import CONTEXT, EVENT_TERMS, MODES
+from srbm.env.events import CONTEXT, EVENT_TERMS, MODES, step_length
 from srbm.env.manager import TermManager
 
 # the command and terrain modules register their events into the same registry
@@ -101,7 +101,7 @@ def push(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, force: float 
          direction_deg: float = 0.0, duration: float = 0.1, time: float = 2.0, every: float | None = None) -> None:
     """A horizontal push on the pelvis (mode ``interval``; see the module docstring)."""
     del rng
-    step = float(sim.substeps[i]) * float(sim.base.opt.timestep)
+    step = step_length(sim, i)
     start, end = float(t), float(t) + step
     windows = [float(time)]
     if every is not None and float(every) > 0 and start > float(time):
@@ -123,7 +123,7 @@ def random_pushes(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, forc
     """Training's pushes (mode ``interval``): after ``after`` s, a push starts at a policy step
     with probability ``step / mean_interval``, of a force uniform in ``force`` N towards a uniform
     direction for a duration uniform in ``duration`` s, applied like ``push``; one at a time."""
-    step = float(sim.substeps[i]) * float(sim.base.opt.timestep)
+    step = step_length(sim, i)
     start, end = float(t), float(t) + step
     pushes = sim.__dict__.setdefault("_random_pushes", {})
     current = pushes.get(i)

@@ -99,6 +99,10 @@ class Terrain:
         """The terrain frame's origin at world x = ``x0`` (y = 0)."""
         model.geom_pos[floor] = [x0 + 0.5 * self.length - self.back, 0.0, -self.max_depth]
 
+    def origin(self, model: mujoco.MjModel, floor: int) -> float:
+        """The world x of the terrain frame's origin (what :meth:`place` set)."""
+        return float(model.geom_pos[floor, 0]) - 0.5 * self.length + self.back
+
     def heights(self, model: mujoco.MjModel) -> np.ndarray:
         """(nrow, ncol) the model's heights in m."""
         return (np.asarray(model.hfield_data, float) * self.span - self.max_depth).reshape(self.nrow, self.ncol)

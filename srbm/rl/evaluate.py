@@ -75,7 +75,7 @@ def rollout(models: Models, env_factory, speed: float, steps: int, seed: int = 0
                    else str(episode.reason),
                    reference=base.references()[0], chains=chains, model=model,
                    terrain=None if base.terrain is None else (base.terrain, base.terrain.heights(model),
-                                                              float(model.geom_pos[base.layout.floor_geom, 0])))
+                                                              base.terrain.origin(model, base.layout.floor_geom)))
         return out
     finally:
         env.close()

@@ -68,6 +68,16 @@ class RobotRollout:
                              f"{self.qpos.shape}")
 
 
+def mode_runs(mode_index, names=None) -> tuple[np.ndarray, list[str]]:
+    """Samples' mode indices as a running count of modes (one per run of equal indices) and the
+    name of each run (``names[index]``, else "mode <index>")."""
+    mode = np.asarray(mode_index, int)
+    running = np.concatenate([[0], np.cumsum(mode[1:] != mode[:-1])])
+    names = list(names or [])
+    firsts = mode[np.r_[0, np.flatnonzero(np.diff(running)) + 1]]
+    return running, [names[m] if 0 <= m < len(names) else f"mode {m}" for m in firsts]
+
+
 def reference_over(reference, duration: float, rate_hz: float = REFERENCE_RATE_HZ) -> Trajectory:
     """A looped reference (``.at(t)``, ``.traj``, ``.mass``, ``.inertia``; e.g.
     :class:`srbm.reference.LoopedReference`) from 0 to ``duration`` as a :class:`Trajectory`
@@ -75,11 +85,7 @@ def reference_over(reference, duration: float, rate_hz: float = REFERENCE_RATE_H
     duration = max(float(duration), 1.0 / rate_hz)
     t = np.linspace(0.0, duration, max(int(round(duration * rate_hz)) + 1, 2))
     s = reference.at(t)
-    mode = np.asarray(s["mode_index"], int)
-    running = np.concatenate([[0], np.cumsum(mode[1:] != mode[:-1])])
-    names = list(getattr(getattr(reference, "traj", None), "modes", []) or [])
-    firsts = mode[np.r_[0, np.flatnonzero(np.diff(running)) + 1]]
-    modes = [names[m] if 0 <= m < len(names) else f"mode {m}" for m in firsts]
+    running, modes = mode_runs(s["mode_index"], getattr(getattr(reference, "traj", None), "modes", None))
     extra = {}
     if "qpos" in s:  # a reference that carries the full robot draws it too
         qpos = np.asarray(s["qpos"], dtype=float)

@@ -20,7 +20,7 @@ import numpy as np
 import rerun as rr
 
 from srbm.trajectory import Trajectory
-from srbm.viz.rerun_rollout import log_rollout, rollout_blueprint
+from srbm.viz.rerun_rollout import log_rollout, mode_runs, rollout_blueprint
 from srbm.viz.rerun_trajectory import write_recording
 from srbm.viz.rollout_recordings import EVAL_PLOT_TITLES, eval_rollout
 
@@ -31,16 +31,12 @@ TERRAIN_MARGIN = 1.0      # m of terrain drawn around the CoM path
 
 def tracked_reference(r: dict[str, Any]) -> Trajectory:
     """The reference as the robot tracked it, step by step (from the rollout's ``ref_*``)."""
-    mode = np.asarray(r["ref_mode"], int)
-    running = np.concatenate([[0], np.cumsum(mode[1:] != mode[:-1])])
-    names = list(getattr(r["reference"].traj, "modes", []) or [])
-    firsts = mode[np.r_[0, np.flatnonzero(np.diff(running)) + 1]]
     t = np.asarray(r["t"], float)
     keep = np.r_[True, np.diff(t) > 0]          # the reset frame and the first step share no time
+    running, modes = mode_runs(r["ref_mode"], getattr(r["reference"].traj, "modes", None))
     return Trajectory(t=t[keep], p=r["ref_p"][keep], q=r["ref_q"][keep], v=r["ref_v"][keep], w=r["ref_w"][keep],
                       contact=np.asarray(r["ref_contact"], bool)[keep], foot_pos=r["ref_foot_pos"][keep],
-                      foot_force=r["ref_foot_force"][keep], mode_index=running[keep],
-                      modes=[names[m] if 0 <= m < len(names) else f"mode {m}" for m in firsts],
+                      foot_force=r["ref_foot_force"][keep], mode_index=running[keep], modes=modes,
                       mass=float(r["reference"].mass), inertia=np.asarray(r["reference"].inertia),
                       meta={"reference": True, "tracked": True})
 
@@ -63,8 +59,7 @@ def _log_push(rec: rr.RecordingStream, r: dict[str, Any], entity: str) -> None:
 def _log_terrain(rec: rr.RecordingStream, r: dict[str, Any], entity: str) -> None:
     if r.get("terrain") is None:
         return
-    terrain, heights, geom_x = r["terrain"]
-    x0 = geom_x - 0.5 * terrain.length + terrain.back        # the terrain frame's origin in the world
+    terrain, heights, x0 = r["terrain"]                   # x0: the terrain frame's origin in the world
     com = np.asarray(r["com"], float)
     xs, ys = terrain.x + x0, terrain.y
     cols = np.flatnonzero((xs >= com[:, 0].min() - TERRAIN_MARGIN) & (xs <= com[:, 0].max() + TERRAIN_MARGIN))
