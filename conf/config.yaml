@@ -14,6 +14,7 @@ defaults:
       - mode_duration
       - leg_workspace        # beyond the paper: Cassie's hip reach, body frame (its YAML says why on)
       - hip_roll_torque      # beyond the paper: hip-roll motor vs the GRF's moment (its YAML says why on)
+      - motor_torque         # beyond the paper: every leg motor vs the GRF, through the leg's statics (its YAML says why on)
   - objective: force_squared_integral   # the paper's ∫(|F|²+|M|²)dt | force_squared_per_time | force_squared_per_distance
   - solver: ipopt
   - fullbody: cassie          # retarget every solved trajectory to Cassie, judge its feasibility

@@ -41,6 +41,9 @@ class RobotConfig:
     yank_max: float = MISSING
     omega_max: float = MISSING
     delta_min: float = MISSING
+    # the legs' fitted moment arms (conf/robot/leg_torque/<robot>.yaml, srbm.leg_torque): the
+    # constraint motor_torque reads them; None for a robot without a full-body model
+    leg_torque: Optional[dict[str, Any]] = None
 
 
 @dataclass

@@ -20,7 +20,8 @@ from srbm.tasks.maneuver_config import build_problem
 from srbm.to.constraints import HipRollTorque
 from srbm.to.verify import verify
 
-PAPER_SET = ("~constraints.leg_workspace", "~constraints.hip_roll_torque", "constraints.leg_length.min=null")
+PAPER_SET = ("~constraints.leg_workspace", "~constraints.hip_roll_torque", "~constraints.motor_torque",
+             "constraints.leg_length.min=null")
 TURN = ("maneuver=turn", "speed=2.0")
 
 
@@ -123,7 +124,7 @@ def test_spin_jump_1m_hip_roll_torque(solve, retargeter, model):
     """The 1.0 m spin jump's twisting push-off overloads the right hip roll without the term."""
     spin = ("maneuver=spin_jump", "height=1.0")
     with_term = solve(*spin)
-    without = solve(*spin, "~constraints.hip_roll_torque")
+    without = solve(*spin, "~constraints.hip_roll_torque", "~constraints.motor_torque")   # both bound hip roll
     ratio_with = kinematics_verdict(retargeter.run(with_term), with_term, model)["max_torque_ratio"]
     ratio_without = kinematics_verdict(retargeter.run(without), without, model)["max_torque_ratio"]
     assert ratio_without > 1.0 > ratio_with

@@ -12,14 +12,16 @@
 # changes only that entry (13/13 feasible, worst 0.97x), where a looser verdict tolerance would
 # accept a pose the motor cannot hold continuously.
 #
-# max_nm: gear 25 x ctrlrange 4.5 = 112.5 N m (cassie.xml, the verdict's limit), times 0.95.
-# The term's hip is fixed relative to the CoM, but the whole-body CoM moves in the pelvis frame
-# with the legs: against the exact moment about the retargeted joint the term is off by at most
-# 2.4 N m in the spin jumps (symmetric legs; the 1.0 m entry then measures 0.970x) and up to
-# 12 N m in turns (feet far apart), where it is far from binding. The verdict stays the judge.
+# max_nm: gear 25 x ctrlrange 4.5 = 112.5 N m (cassie.xml, the verdict's limit), times 0.836
+# (94 N m; 0.95x until issue 26). The term's hip is fixed relative to the CoM, but the
+# whole-body CoM moves in the pelvis frame with the legs: on the libraries' stance knots the
+# exact moment about the retargeted joint exceeds the term's by up to 2.9 % of the limit in the
+# spin jumps and 12.4 % in the fast turns (feet far apart: turn_speeds 3.5 m/s measured 0.997x
+# with 0.95). 0.836 keeps every entry of run_speeds, turn_speeds and spin_heights <= 0.95x
+# (docs/torque_aware_to.md). The verdict stays the judge.
 # ON by default, although not the paper's: it is inactive on every paper maneuver (largest |tau|:
-# run speed=2.0 36 N m, spin_jump height=1.2 33, turn speed=2.0 56, turn_then_turn 86), so their
-# solutions are unchanged, and it makes the default library spin_heights feasible (13/13).
+# run speed=2.0 36 N m, spin_jump height=1.2 33, turn speed=2.0 56, turn_then_turn 86, all
+# below 94), so their solutions are unchanged, and it makes the default library spin_heights feasible (13/13).
 # Drop it with ~constraints=hip_roll_torque.
 defaults:
   - /schema/constraints/hip_roll_torque@hip_roll_torque
@@ -27,4 +29,4 @@ defaults:
 
 hip_roll_torque:
   hip: [0.039, 0.135, 0.128]   # m, as leg_workspace.hip
-  max_nm: 106.9                # 0.95 x 25 x 4.5 N m
+  max_nm: 94.0                 # 0.836 x 25 x 4.5 N m (see above)

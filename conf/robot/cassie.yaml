@@ -5,6 +5,7 @@
 # default, gravity 9.81 m/s^2): srbm/config.py, RobotConfig.
 defaults:
   - /schema/robot@_here_
+  - leg_torque: cassie     # moment arms of the legs' statics, generated from the model (its header says how)
   - _self_
 
 mjcf: ${oc.env:SRBM_CASSIE_MJCF,null}   # path to cassie.xml; null -> MuJoCo Menagerie

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import casadi as ca
 
@@ -271,6 +271,56 @@ class HipRollTorque:
                 tau = self.torque(rt @ (mv.foot(slot) - mv.get("p", k)), rt @ mv.force(slot, k), FOOT_SIDE[foot])
                 rows.append(tau / self.max_nm)
             nlp.add(f"hip_roll_torque[{mv.index}:{mv.mode.name}]", ca.vertcat(*rows), -1.0, 1.0)
+
+
+@register("motor_torque")
+@dataclass
+class MotorTorque:
+    """Beyond the paper: every motor of a stance leg can hold that foot's GRF.
+
+    Quasi-statically the leg's motor torques are ``τ = G(r) F`` (body frame), ``r`` the
+    hip-to-foot vector; ``G`` comes from the robot's fitted moment arms
+    (:class:`srbm.leg_torque.LegTorqueFit`, ``fit``: ``conf/robot/leg_torque/<robot>.yaml``, made
+    from the full-body statics by ``python -m srbm.fullbody.leg_torque_fit``). Each bounded motor
+    gets ``|τ_j| ≤ max_ratio · limit_j``; ``max_ratio`` < 1 leaves room for the fit's error and
+    the massless-leg model, and ``motors`` (left-leg names; None: all) picks which.
+    """
+
+    fit: dict[str, Any]
+    max_ratio: float = 0.9
+    motors: Optional[list[str]] = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_ratio) and 0 < self.max_ratio <= 1.5):
+            raise ValueError(f"constraints.motor_torque.max_ratio={self.max_ratio!r} must be in (0, 1.5]")
+        fit = self.leg_fit()
+        unknown = [m for m in (self.motors or []) if m not in fit.motors]
+        if unknown:
+            raise ValueError(f"constraints.motor_torque.motors: {unknown} are not motors of the fit "
+                             f"(it has {fit.motors})")
+
+    def leg_fit(self):
+        from srbm.leg_torque import LegTorqueFit
+
+        if not self.fit:
+            raise ValueError("constraints.motor_torque.fit is empty: the robot config has no leg_torque fit "
+                             "(make one with python -m srbm.fullbody.leg_torque_fit)")
+        return LegTorqueFit.from_config(self.fit)
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        fit = self.leg_fit()
+        chosen = [i for i, m in enumerate(fit.motors) if self.motors is None or m in self.motors]
+        hip = ca.DM(fit.hip)
+        for mv, slot, foot in nlp.stance_knots():
+            side = FOOT_SIDE[foot]
+            hip_side = hip * ca.DM([1.0, side, 1.0])
+            rows = []
+            for k in range(mv.knots):
+                rt = quat.rotation_matrix(mv.get("q", k)).T
+                r = rt @ (mv.foot(slot) - mv.get("p", k)) - hip_side
+                tau = fit.torques([r[0], r[1], r[2]], rt @ mv.force(slot, k), side, atan2=ca.atan2, sqrt=ca.sqrt)
+                rows += [tau[j] / (self.max_ratio * fit.limit_nm[j]) for j in chosen]
+            nlp.add(f"motor_torque[{mv.index}:{mv.mode.name}]", ca.vertcat(*rows), -1.0, 1.0)
 
 
 def build_terms(constraints_cfg) -> list:

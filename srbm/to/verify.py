@@ -114,6 +114,8 @@ def check_transferability(tr: Trajectory) -> dict[str, float]:
         out["leg_workspace"] = _leg_workspace(tr, stance, cfg["leg_workspace"])
     if "hip_roll_torque" in cfg:
         out["hip_roll_torque"] = _hip_roll_torque(tr, stance, cfg["hip_roll_torque"])
+    if "motor_torque" in cfg:
+        out["motor_torque"] = _motor_torque(tr, stance, cfg["motor_torque"])
     if "mode_duration" in cfg and "mode_duration_bounds" in tr.meta:
         scale = cfg["mode_duration"].get("scale", 1.0)
         d = tr.mode_durations()
@@ -183,6 +185,23 @@ def _hip_roll_torque(tr: Trajectory, stance, cfg) -> float:
         r = _hip_frame(tr, k, f, cfg["hip"])
         force = rotations.to_matrix(tr.q[k]).T @ tr.foot_force[k, f]
         worst = max(worst, abs(np.cross(r, force)[0]) / cfg["max_nm"] - 1.0)
+    return worst
+
+
+def _motor_torque(tr: Trajectory, stance, cfg) -> float:
+    """Largest |tau_j| / (max_ratio limit_j) - 1 over the bounded motors, the torques from the
+    stored moment-arm fit (srbm.leg_torque; the fit is data, evaluated here in NumPy; the exact
+    statics judge the motion in the full-body verdict)."""
+    from srbm.leg_torque import LegTorqueFit
+
+    fit = LegTorqueFit.from_config(cfg["fit"])
+    chosen = [j for j, m in enumerate(fit.motors) if cfg.get("motors") is None or m in cfg["motors"]]
+    worst = 0.0
+    for k, f in stance:
+        r = _hip_frame(tr, k, f, fit.hip)
+        force = rotations.to_matrix(tr.q[k]).T @ tr.foot_force[k, f]
+        ratio = fit.ratios(r, force, SIDE[f])[chosen] / cfg["max_ratio"]
+        worst = max(worst, float(np.max(ratio)) - 1.0)
     return worst
 
 
