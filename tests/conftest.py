@@ -28,6 +28,24 @@ def compose():
     yield lambda *overrides: compose_config(overrides)
 
 
+@pytest.fixture(scope="module")
+def solve(compose):
+    """Solve a maneuver config (overrides as on the command line) once per module; the converged
+    trajectory."""
+    from srbm.tasks.maneuver_config import build_problem
+
+    cache = {}
+
+    def _solve(*overrides):
+        if overrides not in cache:
+            result = build_problem(compose(*overrides)).solve()
+            assert result.converged, result.status
+            cache[overrides] = result.trajectory
+        return cache[overrides]
+
+    return _solve
+
+
 def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):
     import subprocess
 

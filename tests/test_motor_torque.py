@@ -42,20 +42,6 @@ def fit():
     return LegTorqueFit.from_config(yaml.safe_load(FIT_FILE.read_text()))
 
 
-@pytest.fixture(scope="module")
-def solve(compose):
-    cache = {}
-
-    def _solve(*overrides):
-        if overrides not in cache:
-            result = build_problem(compose(*overrides)).solve()
-            assert result.converged, result.status
-            cache[overrides] = result.trajectory
-        return cache[overrides]
-
-    return _solve
-
-
 def test_the_config_carries_the_fit_and_the_term(compose, fit):
     cfg = compose()
     assert "motor_torque" in cfg.constraints

@@ -35,20 +35,6 @@ def retargeter(model):
     return Retargeter(model, RetargetConfig())
 
 
-@pytest.fixture(scope="module")
-def solve(compose):
-    cache = {}
-
-    def _solve(*overrides):
-        if overrides not in cache:
-            result = build_problem(compose(*overrides)).solve()
-            assert result.converged, result.status
-            cache[overrides] = result.trajectory
-        return cache[overrides]
-
-    return _solve
-
-
 def test_defaults_hold_the_terms(compose):
     cons = compose().constraints
     assert "leg_workspace" in cons and "hip_roll_torque" in cons and cons.leg_length.min == 0.45
