@@ -29,6 +29,22 @@ def compose():
 
 
 @pytest.fixture(scope="module")
+def model(cassie_mjcf):
+    """The Cassie MuJoCo model (a module may define its own)."""
+    from srbm.cassie_model import load_cassie_model
+
+    return load_cassie_model(cassie_mjcf)
+
+
+@pytest.fixture(scope="module")
+def retargeter(model):
+    """The full-body retargeting with its default settings."""
+    from srbm.fullbody import RetargetConfig, Retargeter
+
+    return Retargeter(model, RetargetConfig())
+
+
+@pytest.fixture(scope="module")
 def solve(compose):
     """Solve a maneuver config (overrides as on the command line) once per module; the converged
     trajectory."""

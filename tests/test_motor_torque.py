@@ -13,28 +13,15 @@ import numpy as np
 import pytest
 import yaml
 
-from srbm.cassie_model import load_cassie_model
-from srbm.errors import ConfigError
-from srbm.fullbody import RetargetConfig, Retargeter, kinematics_verdict
+from srbm.fullbody import kinematics_verdict
 from srbm.fullbody.leg_torque_fit import other_foot, random_offsets, sample_moment_arms
 from srbm.leg_torque import LegTorqueFit
-from srbm.tasks.maneuver_config import build_problem
 from srbm.to.verify import verify
 
 REPO = Path(__file__).resolve().parents[1]
 FIT_FILE = REPO / "conf" / "robot" / "leg_torque" / "cassie.yaml"
 SPIN_180 = ("maneuver=spin_jump", "height=1.0", "yaw=180")
 WITHOUT = ("~constraints.motor_torque",)
-
-
-@pytest.fixture(scope="module")
-def model(cassie_mjcf):
-    return load_cassie_model(cassie_mjcf)
-
-
-@pytest.fixture(scope="module")
-def retargeter(model):
-    return Retargeter(model, RetargetConfig())
 
 
 @pytest.fixture(scope="module")
@@ -130,21 +117,3 @@ def test_spin_jump_180_is_feasible_with_the_term_and_refused_without(solve, reta
     assert not refused["feasible"] and refused["max_torque_ratio"] > 1.0 and "knee" in refused["reason"], refused
     judged = dataclasses.replace(before, meta=dict(before.meta, constraints=ours.meta["constraints"]))
     assert verify(judged)["motor_torque"] > 0.05
-
-
-def test_inactive_on_the_paper_run(solve):
-    tight = ("solver.ipopt.tol=1e-10",)
-    ours, without = solve("maneuver=run", "speed=2.0", *tight), solve("maneuver=run", "speed=2.0", *tight, *WITHOUT)
-    assert np.max(np.abs(ours.p - without.p)) <= 1e-6
-    assert np.max(np.abs(ours.foot_force - without.foot_force)) <= 1e-3   # N
-
-
-@pytest.mark.parametrize("override, words", [
-    ("constraints.motor_torque.max_ratio=0", "max_ratio"),
-    ("constraints.motor_torque.motors=[left-elbow]", "left-elbow"),
-    ("constraints.motor_torque.fit.degree=3", "coefficients"),
-    ("robot.leg_torque=null", "leg_torque"),
-])
-def test_bad_settings_are_one_line_config_errors(compose, override, words):
-    with pytest.raises(ConfigError, match=words):
-        build_problem(compose("maneuver=run", override))

@@ -1,5 +1,5 @@
 """Beyond-paper terms that keep the TO inside Cassie's workspace: leg_workspace, hip_roll_torque,
-leg_length.min.
+leg_length.min (and, in PAPER_SET and the config errors, motor_torque: tests/test_motor_torque.py).
 
 Checked against things the terms do not compute themselves: the Cassie model (hip position,
 the quasi-static motor torques of srbm.fullbody.statics), the full-body retargeting's verdict
@@ -12,9 +12,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from srbm.cassie_model import load_cassie_model
 from srbm.errors import ConfigError
-from srbm.fullbody import RetargetConfig, Retargeter, kinematics_verdict
+from srbm.fullbody import kinematics_verdict
 from srbm.fullbody.statics import Statics
 from srbm.tasks.maneuver_config import build_problem
 from srbm.to.constraints import HipRollTorque
@@ -23,16 +22,6 @@ from srbm.to.verify import verify
 PAPER_SET = ("~constraints.leg_workspace", "~constraints.hip_roll_torque", "~constraints.motor_torque",
              "constraints.leg_length.min=null")
 TURN = ("maneuver=turn", "speed=2.0")
-
-
-@pytest.fixture(scope="module")
-def model(cassie_mjcf):
-    return load_cassie_model(cassie_mjcf)
-
-
-@pytest.fixture(scope="module")
-def retargeter(model):
-    return Retargeter(model, RetargetConfig())
 
 
 def test_defaults_hold_the_terms(compose):
@@ -176,6 +165,10 @@ def test_workspace_edges_are_reachable_and_the_joint_limits_are_not(compose, ret
     ("constraints.leg_workspace.forward_slope=-1", "forward_slope"),
     ("constraints.leg_workspace.hip=[0.1,0.2]", "hip"),
     ("constraints.hip_roll_torque.max_nm=0", "max_nm"),
+    ("constraints.motor_torque.max_ratio=0", "max_ratio"),
+    ("constraints.motor_torque.motors=[left-elbow]", "left-elbow"),
+    ("constraints.motor_torque.fit.degree=3", "coefficients"),
+    ("robot.leg_torque=null", "leg_torque"),
 ])
 def test_bad_settings_are_one_line_config_errors(compose, override, words):
     with pytest.raises(ConfigError, match=words):
