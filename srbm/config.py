@@ -20,6 +20,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
 from srbm.errors import ConfigError  # noqa: F401  (the config error lives with the configs)
+from srbm.leg_torque import LegTorqueFit
 from srbm.to.constraints import CONSTRAINTS
 from srbm.to.maneuvers import SEGMENTS
 
@@ -43,7 +44,7 @@ class RobotConfig:
     delta_min: float = MISSING
     # the legs' fitted moment arms (conf/robot/leg_torque/<robot>.yaml, srbm.leg_torque): the
     # constraint motor_torque reads them; None for a robot without a full-body model
-    leg_torque: Optional[dict[str, Any]] = None
+    leg_torque: Optional[LegTorqueFit] = None
 
 
 @dataclass
@@ -211,6 +212,7 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(group="schema", name="config", node=Config)
     cs.store(group="schema", name="robot", node=RobotConfig)
+    cs.store(group="schema/robot", name="leg_torque", node=LegTorqueFit)
     cs.store(group="schema", name="solver", node=SolverConfig)
     cs.store(group="schema", name="library", node=LibraryConfig)
     cs.store(group="schema", name="objective", node=ObjectiveConfig)

@@ -10,7 +10,7 @@ defaults:
 name: robust
 terms:
   # wider than the paper's [0.35, 1.1], so that the robustness table's 0.25 is inside training
-  ground_friction: {func: ground_friction, params: {range: [0.2, 1.1]}}
+  ground_friction: {params: {range: [0.2, 1.1]}}
   pushes: {func: random_pushes, mode: interval,
            params: {force: [50, 250], duration: [0.05, 0.2], mean_interval: 3.0, after: 1.0}}
   speed_changes: {func: speed_changes, mode: interval, params: {mean_interval: 3.0, after: 1.0}}

@@ -195,6 +195,10 @@ HEADER = """\
 # frame), polynomials in the hip-to-foot vector's spherical coordinates (srbm/leg_torque.py):
 # length |r|, pitch atan2(r_x, -r_z), roll atan2(s r_y, -r_z). Used by the TO term motor_torque
 # (conf/constraints/motor_torque.yaml). `accuracy`: errors on poses the fit never saw.
+defaults:
+  - /schema/robot/leg_torque@_here_
+  - _self_
+
 """
 
 

@@ -3,6 +3,10 @@
 # frame), polynomials in the hip-to-foot vector's spherical coordinates (srbm/leg_torque.py):
 # length |r|, pitch atan2(r_x, -r_z), roll atan2(s r_y, -r_z). Used by the TO term motor_torque
 # (conf/constraints/motor_torque.yaml). `accuracy`: errors on poses the fit never saw.
+defaults:
+  - /schema/robot/leg_torque@_here_
+  - _self_
+
 hip: [0.039, 0.135, 0.128]
 motors: [left-hip-roll, left-hip-yaw, left-hip-pitch, left-knee, left-foot]
 limit_nm: [112.5, 112.5, 195.2, 195.2, 45.0]
