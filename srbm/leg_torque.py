@@ -95,9 +95,3 @@ class LegTorqueFit:
         """|tau| / limit per motor (NumPy)."""
         return np.abs(np.array(self.torques(np.asarray(r, float), np.asarray(force, float), side), float)) / \
             np.asarray(self.limit_nm)
-
-    def in_domain(self, r, side: float, margin: float = 0.0) -> bool:
-        """Whether ``r`` lies inside the box of coordinates the fit was made on."""
-        coords = leg_coordinates(np.asarray(r, float), side)
-        return all(lo - margin * abs(hi - lo) <= c <= hi + margin * abs(hi - lo)
-                   for c, (lo, hi) in zip(coords, (self.domain[k] for k in COORDINATES)))

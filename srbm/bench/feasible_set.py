@@ -38,10 +38,25 @@ def requests(heights=HEIGHTS, yaws=YAWS, speeds=TURN_SPEEDS) -> list[dict]:
     return out
 
 
+_FULLBODY: dict = {}
+
+
+def _fullbody_step(cfg):
+    """One full-body step (model and IK problem) per model file for the whole sweep, each request
+    retargeted from the standing pose as a lone ``python -m srbm maneuver=...`` is."""
+    from srbm.tasks.fullbody import FullBodyStep
+
+    key = cfg.robot.get("mjcf")
+    if key not in _FULLBODY:
+        _FULLBODY[key] = FullBodyStep(cfg)
+    step = _FULLBODY[key]
+    step.last_qpos = None
+    return step
+
+
 def solve_request(overrides: list[str]) -> dict:
     """One cold solve, retargeting and verdict; the row's outcome and numbers."""
     from srbm.config import compose
-    from srbm.tasks.fullbody import FullBodyStep
     from srbm.tasks.maneuver_config import build_problem
     from srbm.to.verify import verify, worst_violation
 
@@ -57,7 +72,7 @@ def solve_request(overrides: list[str]) -> dict:
         row["reason"] = result.status
         return row
     row["check_violation"] = worst_violation(verify(result.trajectory))
-    _, verdict = FullBodyStep(cfg).apply(result.trajectory)
+    _, verdict = _fullbody_step(cfg).apply(result.trajectory)
     row["max_torque_ratio"] = round(float(verdict["max_torque_ratio"]), 4)
     row["outcome"] = "feasible" if verdict["feasible"] else "refused_by_verdict"
     row["reason"] = verdict["reason"]
@@ -114,6 +129,8 @@ def plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
+    from srbm.viz.plots import save_figure
+
     colours = ["#2a9d3f", "#d1495b", "#6c757d", "#f4a259"]
     arms = list(dict.fromkeys(r["arm"] for r in rows))
     fig, axes = plt.subplots(1, len(arms), figsize=(5.2 * len(arms), 4.4), squeeze=False)
@@ -136,11 +153,8 @@ def plot(rows: list[dict], path: Path) -> None:
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
     fig.legend(handles, [o.replace("_", " ") for o in OUTCOMES], loc="lower center", ncol=4, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def main(argv=None) -> None:
