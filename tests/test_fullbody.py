@@ -302,7 +302,8 @@ def test_five_metre_spin_jump_is_not_feasible(solved, retargeter, model):
     # with the paper's constraints only, the NLP "converges" (the issue); the workspace terms
     # (on by default) make it infeasible already in the TO (tests/test_workspace_terms.py)
     tr = solved("maneuver=spin_jump", "height=5.0", "constraints.leg_length.min=null",
-                "~constraints.leg_workspace", "~constraints.hip_roll_torque", "~constraints.motor_torque")
+                "~constraints.leg_workspace", "~constraints.hip_roll_torque", "~constraints.motor_torque",
+                "~constraints.stance_yaw")
     verdict = kinematics_verdict(retargeter.run(tr), tr, model)
     assert not verdict["feasible"]
     assert verdict["reason"].startswith("knot ") and "\n" not in verdict["reason"]

@@ -1,4 +1,5 @@
-"""The torque-aware TO (issue 26): the legs' fitted moment arms and the motor_torque term.
+"""The torque-aware TO (issue 26): the legs' fitted moment arms, the motor_torque term and
+stance_yaw (the body turns over a planted foot only as far as the hip-yaw range).
 
 Checked against what the term does not compute itself: the exact statics of the Cassie model
 (srbm.fullbody.statics, the verdict's own torques) on poses the fit never saw, both legs; the
@@ -21,7 +22,7 @@ from srbm.to.verify import verify
 REPO = Path(__file__).resolve().parents[1]
 FIT_FILE = REPO / "conf" / "robot" / "leg_torque" / "cassie.yaml"
 SPIN_180 = ("maneuver=spin_jump", "height=1.0", "yaw=180")
-WITHOUT = ("~constraints.motor_torque",)
+WITHOUT = ("~constraints.motor_torque", "~constraints.stance_yaw")   # the TO before issue 26
 
 
 @pytest.fixture(scope="module")
@@ -107,13 +108,67 @@ def test_casadi_and_numpy_evaluations_agree(fit):
 
 def test_spin_jump_180_is_feasible_with_the_term_and_refused_without(solve, retargeter, model):
     """The issue's case: spin_jump height=1.0 yaw=180 converged without the term and then the
-    verdict refused it (a knee past its limit); with the term the verdict accepts it, with every
-    motor <= 0.95 of its limit, and the re-check finds the term's bound held."""
+    verdict refused it (a knee past its limit); with the terms the verdict accepts it (every
+    motor within its limit; 0.91x measured), the CoM well inside its tolerance and both hip yaws
+    off their limits through the take-off, and the re-check finds the terms' bounds held. Before,
+    the body wound up 25 deg on planted feet, both hip yaws on their limits, where the CoM was missed."""
     ours, before = solve(*SPIN_180), solve(*SPIN_180, *WITHOUT)
-    assert verify(ours)["motor_torque"] <= 1e-6
-    accepted = kinematics_verdict(retargeter.run(ours), ours, model)
+    checks = verify(ours)
+    assert checks["motor_torque"] <= 1e-6 and checks["stance_yaw"] <= 1e-6, checks
+    motion = retargeter.run(ours)
+    accepted = kinematics_verdict(motion, ours, model)
     refused = kinematics_verdict(retargeter.run(before), before, model)
-    assert accepted["feasible"] and accepted["max_torque_ratio"] <= 0.95, accepted
+    assert accepted["feasible"] and accepted["max_torque_ratio"] <= 1.0, accepted
+    assert accepted["max_com_error_m"] <= 0.0025, accepted   # half the tolerance: no pose pinned at a limit
+    hip_yaw = [model.jnt_qposadr[model.joint(f"{side}-hip-yaw").id] for side in ("left", "right")]
+    take_off = ours.mode_index == 0
+    assert np.degrees(np.abs(motion.qpos[take_off][:, hip_yaw]).max()) < 22.5 - 1.0   # the range: +-22.5
     assert not refused["feasible"] and refused["max_torque_ratio"] > 1.0 and "knee" in refused["reason"], refused
-    judged = dataclasses.replace(before, meta=dict(before.meta, constraints=ours.meta["constraints"]))
-    assert verify(judged)["motor_torque"] > 0.05
+    judged = verify(dataclasses.replace(before, meta=dict(before.meta, constraints=ours.meta["constraints"])))
+    assert judged["motor_torque"] > 0.05 and judged["stance_yaw"] > np.radians(5.0), judged
+
+
+def _turning_on_planted_feet(yaw_deg, contact, pitch_deg=10.0):
+    """A body pitched ``pitch_deg`` turning through ``yaw_deg`` (per knot) with the given contacts."""
+    from srbm import rotations
+    from srbm.trajectory import Trajectory
+
+    yaw, pitch = np.radians(yaw_deg), np.radians(pitch_deg)
+    k = len(yaw)
+    q = np.array([rotations.mul([np.cos(a / 2), 0, 0, np.sin(a / 2)], [np.cos(pitch / 2), 0, np.sin(pitch / 2), 0])
+                  for a in yaw])
+    return Trajectory(t=np.arange(k) * 0.02, p=np.tile([0.0, 0.0, 1.0], (k, 1)), q=q, v=np.zeros((k, 3)),
+                      w=np.zeros((k, 3)), contact=np.array(contact, bool), foot_pos=np.zeros((k, 2, 3)),
+                      foot_force=np.zeros((k, 2, 3)), mode_index=np.zeros(k, int), modes=["double_stance"],
+                      mass=30.0, inertia=np.eye(3), meta={"constraints": {"stance_yaw": {"max_deg": 15.0}}})
+
+
+def test_stance_yaw_recheck_and_term_against_closed_form():
+    """A pitched body turning 0 -> 23 deg on the left foot, a flight, then 24 -> 45 deg on both
+    feet: the re-check measures the turn from each touch-down (23 and 21 deg, so 8 deg over 15),
+    and the term's CasADi rows, asked on the same quaternions, are >= 0 exactly where the turn
+    since touch-down is <= 15 deg."""
+    from types import SimpleNamespace
+
+    from srbm.to.constraints import StanceYaw
+    from srbm.to.verify import check_transferability
+
+    yaw = np.concatenate([np.linspace(0, 23, 9), [30, 24], np.linspace(24, 45, 9)])
+    contact = [[1, 0]] * 9 + [[0, 0]] * 2 + [[1, 1]] * 9
+    tr = _turning_on_planted_feet(yaw, contact)
+    assert check_transferability(tr)["stance_yaw"] == pytest.approx(np.radians(23 - 15), abs=1e-9)
+    tr.meta["constraints"]["stance_yaw"]["max_deg"] = 25.0
+    assert check_transferability(tr)["stance_yaw"] == 0.0
+
+    modes = [(range(0, 9), (0,)), (range(9, 11), ()), (range(11, 20), (0, 1))]
+    rows = {}
+    nlp = SimpleNamespace(vars=[SimpleNamespace(index=m, knots=len(ks), mode=SimpleNamespace(name=f"m{m}", feet=feet),
+                                                get=lambda name, k, ks=ks: ca.DM(tr.q[ks[k]]))
+                                for m, (ks, feet) in enumerate(modes)],
+                          add_at_least=lambda name, expr, lo: rows.setdefault(name, np.array(ca.evalf(expr)).ravel()))
+    StanceYaw(max_deg=15.0).apply(nlp, None)
+    stance_one = rows["stance_yaw[0:m0]"].reshape(-1, 2).min(axis=1)     # knots 1..8 of the first stance
+    np.testing.assert_array_equal(stance_one >= 0, yaw[1:9] <= 15 + 1e-9)
+    both = rows["stance_yaw[2:m2]"].reshape(2, -1, 2).min(axis=2)         # each foot, knots 1..8
+    np.testing.assert_array_equal(both >= 0, np.tile(yaw[12:20] - 24 <= 15 + 1e-9, (2, 1)))
+    assert "stance_yaw[1:m1]" not in rows

@@ -1,5 +1,6 @@
 """Beyond-paper terms that keep the TO inside Cassie's workspace: leg_workspace, hip_roll_torque,
-leg_length.min (and, in PAPER_SET and the config errors, motor_torque: tests/test_motor_torque.py).
+leg_length.min (and, in PAPER_SET and the config errors, motor_torque and stance_yaw:
+tests/test_motor_torque.py).
 
 Checked against things the terms do not compute themselves: the Cassie model (hip position,
 the quasi-static motor torques of srbm.fullbody.statics), the full-body retargeting's verdict
@@ -20,7 +21,7 @@ from srbm.to.constraints import HipRollTorque
 from srbm.to.verify import verify
 
 PAPER_SET = ("~constraints.leg_workspace", "~constraints.hip_roll_torque", "~constraints.motor_torque",
-             "constraints.leg_length.min=null")
+             "constraints.leg_length.min=null")   # and, for a spin jump, ~constraints.stance_yaw
 TURN = ("maneuver=turn", "speed=2.0")
 
 
@@ -89,6 +90,7 @@ def test_turn_is_feasible_with_the_terms_and_not_without(solve, retargeter, mode
 
 @pytest.mark.parametrize("maneuver", [("maneuver=run", "speed=2.0"), ("maneuver=spin_jump", "height=1.2")])
 def test_inactive_on_the_run_and_the_spin_jump(solve, maneuver):
+    # the spin jump's own stance_yaw (conf/maneuver/spin_jump.yaml) binds there: both arms keep it
     tight = ("solver.ipopt.tol=1e-10",)
     ours, paper = solve(*maneuver, *tight), solve(*maneuver, *tight, *PAPER_SET)
     assert np.max(np.abs(ours.p - paper.p)) <= 1e-6
@@ -99,7 +101,8 @@ def test_spin_jump_1m_hip_roll_torque(solve, retargeter, model):
     """The 1.0 m spin jump's twisting push-off overloads the right hip roll without the term."""
     spin = ("maneuver=spin_jump", "height=1.0")
     with_term = solve(*spin)
-    without = solve(*spin, "~constraints.hip_roll_torque", "~constraints.motor_torque")   # both bound hip roll
+    # both torque terms bound hip roll; stance_yaw (the spin jump's) limits the twisting wind-up
+    without = solve(*spin, "~constraints.hip_roll_torque", "~constraints.motor_torque", "~constraints.stance_yaw")
     ratio_with = kinematics_verdict(retargeter.run(with_term), with_term, model)["max_torque_ratio"]
     ratio_without = kinematics_verdict(retargeter.run(without), without, model)["max_torque_ratio"]
     assert ratio_without > 1.0 > ratio_with
@@ -112,7 +115,8 @@ def test_five_metre_spin_jump_has_no_solution_inside_the_workspace(compose):
     shortest length bounded the NLP itself is infeasible (the CLI exits non-zero, one line)."""
     result = build_problem(compose("maneuver=spin_jump", "height=5.0", "maneuver.knots=10")).solve()
     assert not result.converged
-    paper = build_problem(compose("maneuver=spin_jump", "height=5.0", "maneuver.knots=10", *PAPER_SET)).solve()
+    paper = build_problem(compose("maneuver=spin_jump", "height=5.0", "maneuver.knots=10", *PAPER_SET,
+                                  "~constraints.stance_yaw")).solve()
     assert paper.converged
     legs = [np.linalg.norm(paper.trajectory.p[k] - paper.trajectory.foot_pos[k, f])
             for k in range(paper.trajectory.num_knots) for f in range(2) if paper.trajectory.contact[k, f]]
@@ -169,7 +173,11 @@ def test_workspace_edges_are_reachable_and_the_joint_limits_are_not(compose, ret
     ("constraints.motor_torque.motors=[left-elbow]", "left-elbow"),
     ("constraints.motor_torque.fit.degree=3", "coefficients"),
     ("robot.leg_torque=null", "leg_torque"),
+    ("maneuver=spin_jump constraints.stance_yaw.max_deg=90", "max_deg"),
 ])
 def test_bad_settings_are_one_line_config_errors(compose, override, words):
+    overrides = override.split()
+    if not any(o.startswith("maneuver=") for o in overrides):
+        overrides.insert(0, "maneuver=run")
     with pytest.raises(ConfigError, match=words):
-        build_problem(compose("maneuver=run", override))
+        build_problem(compose(*overrides))

@@ -3,8 +3,11 @@
 # (srbm/to/maneuvers/spin_jump.py): the mode durations, θ_liftoff (liftoff_tol_deg),
 # θ_touchdown_i (touchdown_loose_tol_deg), θ_touchdown_F (touchdown_tol_deg), displacement and
 # stand_height keep their defaults there.
+# Its constraint set adds stance_yaw to the config's (beyond the paper: the body turns over its
+# planted feet only as far as the hip-yaw range; conf/constraints/stance_yaw.yaml says why).
 defaults:
   - /schema/maneuver/spin_jump@_here_
+  - /constraints/stance_yaw
   - _self_
 
 name: spin_jump

@@ -1,7 +1,7 @@
 """What a constraint term costs in solve time: `python -m srbm.bench.constraint_cost [--repeats 5]`.
 
 For each of the paper's maneuvers (:data:`srbm.bench.solve.DEFAULT_CASES`) and each constraint
-arm (:data:`srbm.bench.feasible_set.ARMS`: ``today`` without ``motor_torque``, ``torque_aware``
+arm (:data:`srbm.bench.feasible_set.ARMS`: ``today`` without ``motor_torque`` and ``stance_yaw``, ``torque_aware``
 the default set), the problem is built once, solved once to create the solver, then solved cold
 ``repeats`` times with the arms alternating, so that they share the machine's load. Prints and
 writes (``--json``, default ``outputs/bench/constraint_cost.json``) per maneuver and arm: build
@@ -18,6 +18,7 @@ from srbm.io import atomic_write_json
 
 
 def measure(cases: dict, arms: dict, repeats: int, log=print) -> list[dict]:
+    from srbm.bench.feasible_set import arm_overrides
     from srbm.config import compose
     from srbm.tasks.maneuver_config import build_problem
 
@@ -26,7 +27,7 @@ def measure(cases: dict, arms: dict, repeats: int, log=print) -> list[dict]:
         built = {}
         for arm, extra in arms.items():
             t0 = time.perf_counter()
-            problem = build_problem(compose(list(overrides) + list(extra)))
+            problem = build_problem(compose(list(overrides) + arm_overrides(extra, name)))
             built[arm] = {"problem": problem, "build_s": time.perf_counter() - t0, "times": [], "iterations": [],
                           "converged": []}
             problem.solve()

@@ -1,8 +1,8 @@
 """Where the feasible set ends: `python -m srbm.bench.feasible_set [--out docs/torque_aware_to]`.
 
 Each request (a spin jump of given height and yaw, a 90° turn at a given speed) is solved cold
-under each constraint arm -- ``torque_aware`` (the default set, with ``motor_torque``) and
-``today`` (``~constraints.motor_torque``) -- then retargeted to Cassie and judged by the
+under each constraint arm -- ``torque_aware`` (the default set, with ``motor_torque`` and
+``stance_yaw``) and ``today`` (both dropped: the TO before issue 26) -- then retargeted to Cassie and judged by the
 full-body verdict, as ``python -m srbm maneuver=...`` does. Its outcome is one of
 
 * ``feasible``: converged and the verdict accepts it;
@@ -24,7 +24,15 @@ from pathlib import Path
 
 from srbm.io import atomic_write_json, atomic_write_text
 
-ARMS = {"today": ["~constraints.motor_torque"], "torque_aware": []}
+# per arm: the overrides of every request ("any") and of one maneuver's (the spin jump's constraint
+# set brings stance_yaw, conf/maneuver/spin_jump.yaml)
+ARMS = {"today": {"any": ["~constraints.motor_torque"], "spin_jump": ["~constraints.stance_yaw"]},
+        "torque_aware": {}}
+
+
+def arm_overrides(arm: dict, maneuver: str) -> list[str]:
+    """The overrides an arm (a value of :data:`ARMS`) asks of a request for ``maneuver``."""
+    return list(arm.get("any", [])) + list(arm.get(maneuver, []))
 HEIGHTS = (1.0, 1.1, 1.2, 1.3, 1.4)
 YAWS = (90, 180, 270, 360)
 TURN_SPEEDS = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.25, 3.5)
@@ -85,7 +93,8 @@ def run(arms=ARMS, reqs=None, max_iter: int = 500, log=print) -> list[dict]:
     for i, req in enumerate(reqs):
         for arm, extra in arms.items():   # arms alternate per request: they share the machine's load
             row = {"arm": arm, **{k: v for k, v in req.items() if k != "overrides"},
-                   **solve_request(req["overrides"] + list(extra) + [f"solver.ipopt.max_iter={max_iter}"])}
+                   **solve_request(req["overrides"] + arm_overrides(extra, req["maneuver"])
+                                   + [f"solver.ipopt.max_iter={max_iter}"])}
             rows.append(row)
             log(f"[{i + 1}/{len(reqs)}] {arm:12s} {' '.join(req['overrides']):38s} {row['outcome']:18s} "
                 f"iters {row['iterations']:4d} solve {row['solve_s']:7.2f} s  torque {row['max_torque_ratio']}  "

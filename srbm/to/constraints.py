@@ -323,6 +323,50 @@ class MotorTorque:
             nlp.add(f"motor_torque[{mv.index}:{mv.mode.name}]", ca.vertcat(*rows), -1.0, 1.0)
 
 
+def heading_axis(r):
+    """The body x axis in the ground plane, (R_00, R_10) of a rotation matrix (CasADi or NumPy)."""
+    return r[0, 0], r[1, 0]
+
+
+@register("stance_yaw")
+@dataclass
+class StanceYaw:
+    """Beyond the paper: a planted foot does not twist on the ground.
+
+    While a foot is in stance the body's heading stays within ``max_deg`` of its heading at that
+    foot's touch-down (the first knot of the foot's contact, across modes): the hip-yaw joint
+    alone turns the body over a planted foot, and it has a range. With h the body x axis in the
+    ground plane, ``|h_td × h_k| ≤ tan(max) (h_td · h_k)``: exactly |Δψ| ≤ max for |Δψ| < 90°,
+    polynomial in the quaternions.
+    """
+
+    max_deg: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_deg) and 0.0 < self.max_deg < 90.0):
+            raise ValueError(f"constraints.stance_yaw.max_deg={self.max_deg!r} must be in (0, 90) degrees")
+
+    def apply(self, nlp: Transcription, headings) -> None:
+        tan_max = math.tan(math.radians(self.max_deg))
+        touchdown: dict[int, tuple] = {}
+        previous: tuple = ()
+        for mv in nlp.vars:
+            rows = []
+            for foot in mv.mode.feet:
+                first = 0
+                if foot not in previous:
+                    touchdown[foot] = heading_axis(quat.rotation_matrix(mv.get("q", 0)))
+                    first = 1
+                hx, hy = touchdown[foot]
+                for k in range(first, mv.knots):
+                    kx, ky = heading_axis(quat.rotation_matrix(mv.get("q", k)))
+                    cross, dot = hx * ky - hy * kx, hx * kx + hy * ky
+                    rows += [tan_max * dot - cross, tan_max * dot + cross]
+            previous = tuple(mv.mode.feet)
+            if rows:
+                nlp.add_at_least(f"stance_yaw[{mv.index}:{mv.mode.name}]", ca.vertcat(*rows), 0.0)
+
+
 def build_terms(constraints_cfg) -> list:
     """Instantiate the enabled terms of a config mapping ``name -> {term, **params}``."""
     terms = []

@@ -116,6 +116,8 @@ def check_transferability(tr: Trajectory) -> dict[str, float]:
         out["hip_roll_torque"] = _hip_roll_torque(tr, stance, cfg["hip_roll_torque"])
     if "motor_torque" in cfg:
         out["motor_torque"] = _motor_torque(tr, stance, cfg["motor_torque"])
+    if "stance_yaw" in cfg:
+        out["stance_yaw"] = _stance_yaw(tr, cfg["stance_yaw"]["max_deg"])
     if "mode_duration" in cfg and "mode_duration_bounds" in tr.meta:
         scale = cfg["mode_duration"].get("scale", 1.0)
         d = tr.mode_durations()
@@ -202,6 +204,24 @@ def _motor_torque(tr: Trajectory, stance, cfg) -> float:
         force = rotations.to_matrix(tr.q[k]).T @ tr.foot_force[k, f]
         ratio = fit.ratios(r, force, SIDE[f])[chosen] / cfg["max_ratio"]
         worst = max(worst, float(np.max(ratio)) - 1.0)
+    return worst
+
+
+def _stance_yaw(tr: Trajectory, max_deg: float) -> float:
+    """Largest heading change (rad) of the body past ``max_deg`` while a foot stays planted, from
+    the knot where that foot's contact began."""
+    heading = np.array([rotations.to_matrix(q)[:2, 0] for q in tr.q])
+    worst = 0.0
+    for f in range(2):
+        start = None
+        for k in range(tr.num_knots):
+            if not tr.contact[k, f]:
+                start = None
+                continue
+            start = k if start is None else start
+            a, b = heading[start], heading[k]
+            turned = abs(math.atan2(a[0] * b[1] - a[1] * b[0], a @ b))
+            worst = max(worst, turned - math.radians(max_deg))
     return worst
 
 
