@@ -13,6 +13,13 @@ defaults:
 task: train
 train:
   total_frames: 10_000_000     # per job
+# The reward divides by the sum of the active |weights| (reward.normalize, the default), so every
+# job's reward stays in [0, 1]: dropping a term scales the others up by 2.45 / (2.45 - |w|). That
+# keeps the return's range, and with it the critic's targets, the same across jobs. For each
+# remaining term's absolute scale unchanged instead, add reward.normalize=false (the full-reward
+# job's reward then reaches 2.45, not 1).
+reward:
+  normalize: true
 
 hydra:
   searchpath:

@@ -5,7 +5,7 @@ device="cpu", termination_cfg=None)`` builds the environment named by ``env_cfg.
 batched in one process; a GPU backend registers itself in :data:`ENV_BACKENDS`).
 
 A *reference provider* is any object with ``.speed_range -> (lo, hi)`` and
-``.reference(speed) -> srbm.reference.LoopedReference``.
+``.reference(speed) -> srbm.looped_reference.LoopedReference``.
 """
 
 from __future__ import annotations

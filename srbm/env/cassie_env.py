@@ -32,7 +32,7 @@ Uneven ground: ``terrain.enabled`` makes the floor a height field, shaped at eac
 Episode: ``episode_steps`` (250) policy steps, then ``truncated``. At each reset a robot
 (1) applies the ``reset`` randomization terms, (2) draws its commanded speed uniformly from
 ``command.speed_range`` (default: the provider's range) unless ``command.speed`` fixes it, and
-takes ``provider.reference(speed)`` (a :class:`~srbm.reference.LoopedReference`) for the whole
+takes ``provider.reference(speed)`` (a :class:`~srbm.looped_reference.LoopedReference`) for the whole
 episode unless the commanded speed changes (3) starts at a reference phase uniform in [0, 1) (``init.random_phase``) in the state that
 ``init.mode`` picks (:mod:`srbm.env.start_states`): ``reference`` (default) the retargeted
 full-body Cassie state of the reference at that phase, ``standing`` the nominal standing pose

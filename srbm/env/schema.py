@@ -137,7 +137,10 @@ class RewardTermConfig:
 @dataclass
 class RewardConfig:
     name: str = MISSING
-    normalize: bool = True          # divide the weighted sum by the sum of |weights| (2.45 for the paper's reward)
+    # divide the weighted sum by the sum of the *active* |weights| (2.45 for the paper's reward),
+    # so the reward stays in [0, 1]; a term set to 0 (train.ablate_terms) then scales every other
+    # term up. false: the raw weighted sum, each term's scale independent of the others
+    normalize: bool = True
     terms: dict[str, RewardTermConfig] = field(default_factory=dict)
 
 

@@ -58,7 +58,8 @@ class ModelConfig:
 
 @dataclass
 class LossConfig:
-    """:data:`srbm.rl.loss.LOSSES` arguments (``clip_ppo``: TorchRL ``ClipPPOLoss`` + ``GAE``)."""
+    """:data:`srbm.rl.loss.LOSSES` arguments (``clip_ppo``: :class:`srbm.rl.loss.MaskedClipPPO`, the
+    clipped surrogate over the valid steps of padded sequences, with TorchRL's ``GAE``)."""
 
     kind: str = "clip_ppo"
     gamma: float = 0.95             # [table I] discount ("Adam discount")
@@ -179,7 +180,7 @@ class TrainConfig:
     frames_per_iteration: int = 50_000      # [table I] "sample size"; rounded up to whole sequences
                                             # (51 200 with 2 x 16 robots)
     model: ModelConfig = field(default_factory=ModelConfig)
-    loss: LossConfig = field(default_factory=LossConfig)        # ClipPPOLoss + GAE
+    loss: LossConfig = field(default_factory=LossConfig)        # MaskedClipPPO + GAE
     optim: OptimConfig = field(default_factory=OptimConfig)     # one Adam, a parameter group per network
     sgd: SGDConfig = field(default_factory=SGDConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)

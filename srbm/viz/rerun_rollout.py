@@ -80,7 +80,7 @@ def mode_runs(mode_index, names=None) -> tuple[np.ndarray, list[str]]:
 
 def reference_over(reference, duration: float, rate_hz: float = REFERENCE_RATE_HZ) -> Trajectory:
     """A looped reference (``.at(t)``, ``.traj``, ``.mass``, ``.inertia``; e.g.
-    :class:`srbm.reference.LoopedReference`) from 0 to ``duration`` as a :class:`Trajectory`
+    :class:`srbm.looped_reference.LoopedReference`) from 0 to ``duration`` as a :class:`Trajectory`
     sampled at ``rate_hz``; mode indices count up through the loops."""
     duration = max(float(duration), 1.0 / rate_hz)
     t = np.linspace(0.0, duration, max(int(round(duration * rate_hz)) + 1, 2))
