@@ -23,6 +23,7 @@ from srbm.errors import ConfigError  # noqa: F401  (the config error lives with 
 from srbm.leg_torque import LegTorqueFit
 from srbm.to.constraints import CONSTRAINTS
 from srbm.to.maneuvers import SEGMENTS
+from srbm.to.solver_config import SolverConfig  # noqa: F401  (srbm.config.SolverConfig, as before)
 
 # Maneuver parameters that may be given at the top level (`python -m srbm height=1.2`).
 ALIASES = ("speed", "height", "angle", "yaw", "steps", "distance")
@@ -45,24 +46,6 @@ class RobotConfig:
     # the legs' fitted moment arms (conf/robot/leg_torque/<robot>.yaml, srbm.leg_torque): the
     # constraint motor_torque reads them; None for a robot without a full-body model
     leg_torque: Optional[LegTorqueFit] = None
-
-
-@dataclass
-class SolverConfig:
-    expand: bool = True          # SX expansion: ~2.4x faster than MX function evaluation here
-    ipopt: dict[str, Any] = field(default_factory=dict)
-    # extra IPOPT options for warm-started solves (library sweeps): keep the start point where it
-    # is; IPOPT's defaults (mu_init 0.1, bound pushes 0.01) push it back into the interior.
-    # Measured on a 0.1 m/s-step running sweep: 3-4 iterations per entry vs ~22 with mu_init 1e-4
-    # and pushes 1e-6.
-    warm_start: dict[str, Any] = field(default_factory=lambda: {
-        "warm_start_init_point": "yes", "mu_init": 1.0e-7,
-        "warm_start_bound_push": 1.0e-9, "warm_start_bound_frac": 1.0e-9,
-        "warm_start_slack_bound_push": 1.0e-9, "warm_start_slack_bound_frac": 1.0e-9,
-        "warm_start_mult_bound_push": 1.0e-9})
-    backend: str = "ipopt"       # srbm.to.backends.BACKENDS: ipopt | fatrop (conf/solver/<name>.yaml)
-    fatrop: dict[str, Any] = field(default_factory=dict)       # FATROP options (backend=fatrop)
-    fatrop_warm_start: dict[str, Any] = field(default_factory=dict)   # extra FATROP options, warm solves
 
 
 @dataclass
@@ -232,17 +215,14 @@ def register_configs() -> None:
 
 
 def _register_optional_schemas(cs: ConfigStore) -> None:
-    """Schemas of the RL side, when those modules are present."""
-    for module, function in (("srbm.env.schema", "register_env_schemas"),
-                             ("srbm.fullbody.config", "register_fullbody_schemas"),
-                             ("srbm.rl.schema", "register_train_schemas")):
-        try:
-            mod = __import__(module, fromlist=[function])
-        except ModuleNotFoundError as exc:
-            if exc.name and module.startswith(exc.name):
-                continue
-            raise
-        getattr(mod, function)(cs)
+    """Schemas of the full-body and RL sides (plain dataclasses; their modules import no torch or
+    MuJoCo), imported here so that importing srbm.config stays light."""
+    from srbm.env.schema import register_env_schemas
+    from srbm.fullbody.config import register_fullbody_schemas
+    from srbm.rl.schema import register_train_schemas
+
+    for register in (register_env_schemas, register_fullbody_schemas, register_train_schemas):
+        register(cs)
 
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")

@@ -121,3 +121,11 @@ def test_work_rooms_import_nothing_from_the_edge():
     upward = {m: sorted(t for t in targets if inside(t, EDGE))
               for m, targets in import_graph().items() if inside(m, WORK_ROOMS)}
     assert {m: t for m, t in upward.items() if t} == {}
+
+
+def test_the_nlp_layer_imports_nothing_from_the_config_module():
+    """srbm.config registers srbm.to's schemas (constraint terms, maneuvers, the solver's), so the
+    arrow runs one way: srbm.to reads plain data and imports nothing from srbm.config."""
+    back = {m: sorted(t for t in targets if t == "srbm.config")
+            for m, targets in import_graph().items() if inside(m, ("srbm.to",))}
+    assert {m: t for m, t in back.items() if t} == {}

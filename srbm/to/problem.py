@@ -17,8 +17,8 @@ import numpy as np
 
 from srbm.to.constraints import build_terms
 from srbm.to.maneuvers import CompiledManeuver, Frame, ModeGuess, compile_maneuver
+from srbm.to.solver_config import SolverConfig
 from srbm.to.transcription import STATE_SIZE, RobotParams, Transcription
-from srbm.config import SolverConfig
 from srbm.trajectory import Trajectory
 
 
@@ -115,7 +115,7 @@ class ManeuverProblem:
         if warm not in self._solvers:
             opts = dict(self.solver_cfg.get("ipopt", {}))
             if warm:
-                # a solver config without warm-start options: the schema's (srbm.config.SolverConfig)
+                # a solver config without warm-start options: the schema's (srbm.to.solver_config.SolverConfig)
                 opts.update(self.solver_cfg.get("warm_start") or SolverConfig().warm_start)
             self._solvers[warm] = ca.nlpsol(
                 "srbm", "ipopt", self._nlp,
