@@ -204,7 +204,7 @@ def register_configs() -> None:
     cs.store(group="schema/maneuver", name="sequence", node=SequenceConfig)
     for name, term_cls in CONSTRAINTS.items():
         cs.store(group="schema/constraints", name=name, node=constraint_schema(name, term_cls))
-    _register_optional_schemas(cs)
+    _register_side_schemas(cs)
     if not OmegaConf.has_resolver("param"):
         OmegaConf.register_new_resolver("param", param_resolver)
     if not OmegaConf.has_resolver("uid"):
@@ -214,7 +214,7 @@ def register_configs() -> None:
     _registered = True
 
 
-def _register_optional_schemas(cs: ConfigStore) -> None:
+def _register_side_schemas(cs: ConfigStore) -> None:
     """Schemas of the full-body and RL sides (plain dataclasses; their modules import no torch or
     MuJoCo), imported here so that importing srbm.config stays light."""
     from srbm.env.schema import register_env_schemas

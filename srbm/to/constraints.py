@@ -352,14 +352,14 @@ class StanceYaw:
         previous: tuple = ()
         for mv in nlp.vars:
             rows = []
+            axes = [heading_axis(quat.rotation_matrix(mv.get("q", k))) for k in range(mv.knots)] if mv.mode.feet else []
             for foot in mv.mode.feet:
                 first = 0
                 if foot not in previous:
-                    touchdown[foot] = heading_axis(quat.rotation_matrix(mv.get("q", 0)))
+                    touchdown[foot] = axes[0]
                     first = 1
                 hx, hy = touchdown[foot]
-                for k in range(first, mv.knots):
-                    kx, ky = heading_axis(quat.rotation_matrix(mv.get("q", k)))
+                for kx, ky in axes[first:]:
                     cross, dot = hx * ky - hy * kx, hx * kx + hy * ky
                     rows += [tan_max * dot - cross, tan_max * dot + cross]
             previous = tuple(mv.mode.feet)
