@@ -247,9 +247,10 @@ def check_env_events(env: Mapping, randomization: Mapping | None) -> None:
     terrain) and the events that need them, as one-line errors."""
     noise = _get(env, "observation.noise")
     for name in noise if isinstance(noise, Mapping) else ():
-        from srbm.env.cassie_env import obs_slices      # (imports torch: only when there is noise to check)
+        from srbm.env.observations import PAPER_LAYOUT, declared_terms
 
-        blocks = obs_slices()
+        terms = _get(env, "observation.terms")
+        blocks = list(terms) if isinstance(terms, Mapping) and terms else list(declared_terms(PAPER_LAYOUT))
         if name not in blocks:
             raise ConfigError(f"env.observation.noise.{name}: no such observation block ({', '.join(blocks)})")
     latency, timestep, policy_hz = (_get(env, k) for k in ("action_latency", "sim.timestep", "rates.policy_hz"))

@@ -21,6 +21,7 @@ from omegaconf import MISSING, OmegaConf
 
 from srbm.errors import ConfigError  # noqa: F401  (the config error lives with the configs)
 from srbm.leg_torque import LegTorqueFit
+from srbm.robot_model import RobotModel
 from srbm.to.constraints import CONSTRAINTS
 from srbm.to.maneuvers import SEGMENTS
 from srbm.to.solver_config import SolverConfig  # noqa: F401  (srbm.config.SolverConfig, as before)
@@ -46,6 +47,9 @@ class RobotConfig:
     # the legs' fitted moment arms (conf/robot/leg_torque/<robot>.yaml, srbm.leg_torque): the
     # constraint motor_torque reads them; None for a robot without a full-body model
     leg_torque: Optional[LegTorqueFit] = None
+    # the full-body description (srbm/robot_model.py): the model's sources and the names of its
+    # parts; None for an SRBM-only robot (no retargeting, no environment)
+    model: Optional[RobotModel] = None
 
 
 @dataclass

@@ -31,9 +31,9 @@ def compose():
 @pytest.fixture(scope="module")
 def model(cassie_mjcf):
     """The Cassie MuJoCo model (a module may define its own)."""
-    from srbm.cassie_model import load_cassie_model
+    from srbm.robot_model import load_model
 
-    return load_cassie_model(cassie_mjcf)
+    return load_model(cassie_mjcf)
 
 
 @pytest.fixture(scope="module")

@@ -71,9 +71,9 @@ def test_batched_joint_angles_match_each_reference(library):
     times = rng.uniform(0, 3 * max(r.period for r in refs), 40)
     which = rng.integers(0, 2, 40)
     joint = batch.at(times, which)["joint_qpos"]
-    from srbm.env.robot import CassieLayout, build_model
+    from srbm.env.robot import RobotLayout, build_model
 
-    motor = CassieLayout.from_model(build_model(cassie_xml())).motor_qpos
+    motor = RobotLayout.from_model(build_model(cassie_xml())).motor_qpos
     for k in range(40):
         np.testing.assert_allclose(joint[k, motor], refs[which[k]].at(times[k])["qpos"][motor], atol=1e-9)
 
@@ -119,9 +119,8 @@ def test_a_reference_centre_needs_full_body_states(tmp_path):
 
 
 def _static_torques(env, ref, t: float) -> np.ndarray:
-    """The motor torques (MOTOR_NAMES order) that hold ``ref``'s GRFs at time ``t``, solved here
-    from the statics directly (not from the environment's phase table)."""
-    from srbm.env.schema import MOTOR_NAMES
+    """The motor torques (the robot's motor order) that hold ``ref``'s GRFs at time ``t``, solved
+    here from the statics directly (not from the environment's phase table)."""
     from srbm.fullbody.model import Kinematics
     from srbm.fullbody.statics import Statics
 
@@ -129,7 +128,7 @@ def _static_torques(env, ref, t: float) -> np.ndarray:
     r = ref.at(t)
     tau, residual = statics.torques(r["qpos"], r["foot_force"], np.asarray(r["contact"], bool))
     assert residual < 1e-6
-    order = [statics.kin.motor_names.index(n) for n in MOTOR_NAMES]
+    order = [statics.kin.motor_names.index(n) for n in env.robot.motors]
     return tau[order]
 
 
@@ -142,7 +141,7 @@ def test_the_feedforward_centre_adds_the_static_support_torques_over_kp(library)
     env = _env(library, "reference_feedforward", num_envs=1)
     env.reset()
     ref = env.references()[0]
-    knee = 3                                                     # left knee in MOTOR_NAMES
+    knee = env.robot.motors.index("left-knee")                  # left knee
     worst = 0.0
     for g in (3, 10, 40, 41):                                    # grid phases, both feet's stances
         t = g * ref.period / FEEDFORWARD_GRID

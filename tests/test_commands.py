@@ -12,7 +12,6 @@ from env_fixtures import compose as env_compose
 
 from srbm import Library
 from srbm.env import make_env
-from srbm.env.cassie_env import obs_slices
 from srbm.env.commands import SpeedCommands
 
 
@@ -54,7 +53,7 @@ def test_a_speed_step_moves_the_command_and_the_reference_continuously(library):
     by at most a step of the faster run; at the end it is the 0.5 m/s library entry's."""
     env = _env(library, {"step": {"func": "speed_step", "mode": "interval", "params": {"time": 0.5, "to": 0.5}}}, 2.0)
     td = env.reset()
-    sl = obs_slices()["commanded_speed"]
+    sl = env.obs_slices["commanded_speed"]
     told, goal, p, phase, periods = [], [], [], [], []
     for _ in range(80):                     # 2 s
         td["action"] = torch.zeros(1, 10)

@@ -15,10 +15,10 @@ from omegaconf import OmegaConf
 from torchrl.envs.utils import check_env_specs, step_mdp
 
 from env_fixtures import INERTIA, SyntheticProvider, cassie_mjcf, compose
-from srbm.cassie_model import composite_rigid_body, load_cassie_model, standing_qpos
+from srbm.robot_model import composite_rigid_body, load_model, standing_qpos
 from srbm import rotations as quat
 from srbm.env import make_env
-from srbm.env.cassie_env import OBS_SIZE, ROBOT_STATE_SIZE, TERMINATION_REASONS, obs_slices
+from srbm.env.locomotion_env import TERMINATION_REASONS
 from srbm.env.randomization import friction_geoms
 from srbm.env.rewards import REWARD_TERMS, RewardManager, expected_stance
 from srbm.env.sim import StepState
@@ -82,7 +82,7 @@ def test_check_env_specs(provider, reward):
     env = build(cfg, provider, num_envs=3)
     check_env_specs(env, seed=0)
     td = env.reset()
-    assert td["observation"].shape == (3, OBS_SIZE) and OBS_SIZE == ROBOT_STATE_SIZE + 3
+    assert td["observation"].shape == (3, 44) and env.observations.size == 44   # the paper's layout for Cassie
     assert set(td["reward_terms"].keys()) == set(cfg.reward.terms.keys())
 
 
@@ -95,7 +95,7 @@ def _set_state(env, i, qpos, qvel):
 def test_observation_layout_against_mujoco(cfg_ref, provider):
     env = build(cfg_ref, provider, num_envs=2)
     lay = env.layout
-    model = load_cassie_model(MJCF)          # an independent copy: sensors, sites, names
+    model = load_model(MJCF)          # an independent copy: sensors, sites, names
     data = mujoco.MjData(model)
     rng = np.random.default_rng(3)
     qpos = standing_qpos(model)
@@ -108,7 +108,7 @@ def test_observation_layout_against_mujoco(cfg_ref, provider):
     data.qpos[:] = qpos
     data.qvel[:] = qvel
     mujoco.mj_forward(model, data)
-    s = obs_slices()
+    s = env.obs_slices
 
     def sensor(name):
         adr, dim = model.sensor(name).adr[0], model.sensor(name).dim[0]
@@ -143,7 +143,7 @@ def test_foot_positions_are_a_property_of_the_legs(cfg_ref, provider):
     """Standing pose: the feet hang ~1 m below the pelvis, mirrored left/right, and moving or
     yawing the pelvis (legs unchanged) does not change them in the pelvis frame."""
     env = build(cfg_ref, provider, num_envs=1)
-    s = obs_slices()
+    s = env.obs_slices
     model = env.sim.base
     qpos = standing_qpos(model)
     obs0 = _set_state(env, 0, qpos, np.zeros(model.nv))
@@ -170,7 +170,7 @@ def test_angular_momentum_is_composite_inertia_times_omega(cfg_ref, provider):
     env.sim.reset(0, qpos, qvel, env.sim.nominal_motor)
     state = env._state(env._prev_action, env._prev_action)
     body_l = state.pelvis_rot[0].T @ state.angmom[0]
-    crb = composite_rigid_body(load_cassie_model(MJCF), qpos)
+    crb = composite_rigid_body(load_model(MJCF), qpos)
     np.testing.assert_allclose(body_l, crb["inertia"] @ w, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(state.com[0], crb["com"], atol=1e-9)
 

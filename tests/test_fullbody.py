@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from srbm.cassie_model import load_cassie_model
+from srbm.robot_model import load_model
 from srbm.fullbody import (FeasibilityTolerances, Retargeter, fullbody_config, kinematics_verdict,
                            register_fullbody_schemas)
 from srbm.library import blend
@@ -32,7 +32,7 @@ RUN = ("maneuver=run", "speed=2.0", REACH)
 
 @pytest.fixture(scope="module")
 def model(cassie_mjcf):
-    return load_cassie_model(cassie_mjcf)
+    return load_model(cassie_mjcf)
 
 
 @pytest.fixture(scope="module")
@@ -259,8 +259,9 @@ def test_batched_motor_torques_are_the_per_knot_torques(motions, retargeter):
 
 def test_broken_loops_and_joint_ranges_are_caught(motions, model):
     tr, motion = motions["run"]
-    from srbm.cassie_model import STANDING_QPOS_35
+    from srbm.robot_model import default_robot_model
 
+    STANDING_QPOS_35 = np.array(default_robot_model().standing_qpos)
     open_loops = dataclasses.replace(motion, qpos=np.tile(STANDING_QPOS_35, (tr.num_knots, 1)))
     verdict = kinematics_verdict(open_loops, tr, model, FeasibilityTolerances(com_m=10, foot_m=10))
     assert not verdict["feasible"] and "closed chains" in verdict["reason"]
@@ -275,8 +276,9 @@ def test_broken_loops_and_joint_ranges_are_caught(motions, model):
 
 
 def test_standing_pose_closes_the_loops(retargeter, cassie_mjcf):
-    from srbm.cassie_model import STANDING_QPOS_35
+    from srbm.robot_model import default_robot_model
 
+    STANDING_QPOS_35 = np.array(default_robot_model().standing_qpos)
     rounded, solved = resimulate(cassie_mjcf, [STANDING_QPOS_35, retargeter.standing])["loop"]
     assert rounded > 0.005          # the simulator's printed qpos_init: plantar rods 5-7 mm open
     assert solved < 1e-5

@@ -6,6 +6,9 @@
 from __future__ import annotations
 
 import ast
+import io
+import re
+import tokenize
 from pathlib import Path
 
 from conftest import REPO
@@ -129,3 +132,51 @@ def test_the_nlp_layer_imports_nothing_from_the_config_module():
     back = {m: sorted(t for t in targets if t == "srbm.config")
             for m, targets in import_graph().items() if inside(m, ("srbm.to",))}
     assert {m: t for m, t in back.items() if t} == {}
+
+
+# ---------------------------------------------------------------------- robot part names
+ROBOT_PART_NAMES = re.compile(r"cassie|left-foot|hip-roll", re.IGNORECASE)
+ROBOT_DESCRIPTION_LOADER = "srbm.robot_model"   # where the default robot's name may live
+
+
+def code_without_docs(source: str) -> list[tuple[int, str]]:
+    """``(line, text)`` of every token of ``source`` that is code: comments and docstrings (a
+    module's, class's or function's first statement, a string) dropped, strings in code kept."""
+    docstrings = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
+                    and isinstance(first.value.value, str):
+                docstrings.add((first.lineno, first.col_offset))
+    out = []
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type == tokenize.COMMENT or (tok.type == tokenize.STRING and tok.start in docstrings):
+            continue
+        out.append((tok.start[0], tok.string))
+    return out
+
+
+def robot_part_names_in_code() -> dict[str, list[str]]:
+    found = {}
+    for name, path in modules().items():
+        if name == ROBOT_DESCRIPTION_LOADER:
+            continue
+        hits = [f"{line}: {text}" for line, text in code_without_docs(path.read_text()) if ROBOT_PART_NAMES.search(text)]
+        if hits:
+            found[name] = hits
+    return found
+
+
+def test_the_part_name_reader_skips_docs_and_sees_code():
+    source = ('"""Cassie\'s docstring."""\n# a comment naming left-foot\n'
+              'def f():\n    """hip-roll in a docstring"""\n    return "left-foot"  # cassie\n'
+              'NAME = "cassie-pelvis"\n')
+    hits = [(line, text) for line, text in code_without_docs(source) if ROBOT_PART_NAMES.search(text)]
+    assert hits == [(5, '"left-foot"'), (6, '"cassie-pelvis"')]
+
+
+def test_no_module_names_a_robot_part():
+    """The robot description (conf/robot/<name>.yaml's model block, srbm.robot_model) is the one
+    place that names a robot's parts; code reads them from it (issue 27)."""
+    assert robot_part_names_in_code() == {}

@@ -4,12 +4,12 @@ import numpy as np
 import yaml
 
 from conftest import REPO
-from srbm.cassie_model import composite_rigid_body, load_cassie_model
+from srbm.robot_model import composite_rigid_body, load_model
 
 
 def test_yaml_mass_and_inertia_match_the_model(cassie_mjcf):
     params = yaml.safe_load((REPO / "conf/robot/cassie.yaml").read_text())
-    derived = composite_rigid_body(load_cassie_model(cassie_mjcf))
+    derived = composite_rigid_body(load_model(cassie_mjcf))
     assert params["mass"] == np.round(derived["mass"], 3)
     inertia = derived["inertia"].copy()
     np.testing.assert_allclose(np.array(params["inertia"]), _sagittal(inertia), atol=2e-4)

@@ -13,7 +13,6 @@ import torch
 from env_fixtures import SyntheticProvider, cassie_mjcf, compose
 
 from srbm.env import make_env
-from srbm.env.cassie_env import obs_slices
 
 
 def _env(overrides=(), num_envs=8):
@@ -33,10 +32,11 @@ def _observations(env, steps=20):
 
 
 def test_sensor_noise_has_the_stated_spread_on_its_blocks_only():
-    clean = _observations(_env())
+    env = _env()
+    clean = _observations(env)
     noisy = _observations(_env(["+env.observation.noise={pelvis_angular_velocity: 0.2, motor_velocity: 0.5}"]))
     diff = noisy - clean
-    sl = obs_slices()
+    sl = env.obs_slices
     assert np.std(diff[:, sl["pelvis_angular_velocity"]]) == pytest.approx(0.2, rel=0.12)
     assert np.std(diff[:, sl["motor_velocity"]]) == pytest.approx(0.5, rel=0.12)
     others = np.ones(diff.shape[1], bool)

@@ -9,10 +9,10 @@ import torch
 from omegaconf import OmegaConf
 
 from env_fixtures import REPO, SyntheticProvider, cassie_mjcf, compose
-from srbm.cassie_model import standing_qpos
+from srbm.robot_model import standing_qpos
 from srbm import rotations as quat
 from srbm.env import make_env
-from srbm.env.cassie_env import TERMINATION_REASONS
+from srbm.env.locomotion_env import TERMINATION_REASONS
 from srbm.env.sim import StepState
 from srbm.env.terminations import TERMINATION_TERMS, TerminationManager, default_config
 

@@ -334,6 +334,29 @@ def test_resume_check_fills_env_settings_a_checkpoint_predates():
     assert resume_mismatches({**old, "seed": 1}, now) == ["seed (checkpoint 1, now 0)"]
 
 
+def test_resume_check_takes_an_undeclared_robot_and_observation_as_the_defaults():
+    """A checkpoint from before the robot description and the observation terms existed (no
+    ``env.robot``, no ``env.observation.terms``) ran with the default robot and the paper's
+    layout: resuming under the composed defaults matches; another robot or layout differs."""
+    from omegaconf import OmegaConf
+
+    from srbm.config import compose
+    from srbm.rl.resume import resume_mismatches
+
+    now = {"seed": 0, "env": OmegaConf.to_container(compose([]).env, resolve=True)}
+    assert now["env"]["robot"]["motors"] and now["env"]["observation"]["terms"]
+    old_env = {k: v for k, v in now["env"].items() if k != "robot"}
+    old_env["observation"] = {k: v for k, v in now["env"]["observation"].items() if k != "terms"}
+    old = {"seed": 0, "env": old_env}
+    assert resume_mismatches(old, now) == []
+    other_robot = {**now, "env": {**now["env"], "robot": {**now["env"]["robot"], "base_body": "torso"}}}
+    assert resume_mismatches(old, other_robot) == ["env.robot"]
+    fewer = dict(now["env"]["observation"]["terms"])
+    fewer.pop("clock")
+    no_clock = {**now, "env": {**now["env"], "observation": {**now["env"]["observation"], "terms": fewer}}}
+    assert resume_mismatches(old, no_clock) == ["env.observation"]
+
+
 @pytest.mark.training
 def test_init_from_fine_tunes_the_networks_under_another_reward(trained, tmp_path):
     """train.init_from: a new run from a checkpoint's networks, under another reward (which a

@@ -161,7 +161,7 @@ def test_meshes_once_and_body_poses_from_mujoco(tmp_path, model, spin, cassie_mj
                              robot=cassie_mjcf)
     rerun_verify(path)
     rrd = read_rrd(path)
-    root = "/maneuver/world/cassie"
+    root = "/maneuver/world/robot"
 
     # meshes: one static Mesh3D per visible mesh geom, nothing mesh-like on the timeline
     geoms = visible_mesh_geoms(model)
@@ -217,7 +217,7 @@ def test_srbm_layer_stays_beside_the_robot(tmp_path, spin, cassie_mjcf):
 def test_no_qpos_no_robot_and_a_wrong_qpos_is_one_line(tmp_path, model, cassie_mjcf):
     plain = spin_hop()
     rrd = read_rrd(record_trajectory(plain, tmp_path / "plain.rrd", robot=cassie_mjcf))
-    assert not any("/cassie" in e for e in rrd) and "/maneuver/world/srbm/body" in rrd
+    assert not any("/world/robot" in e for e in rrd) and "/maneuver/world/srbm/body" in rrd
     wrong = dataclasses.replace(spin_hop(), qpos=np.zeros((21, model.nq - 1)), qvel=np.zeros((21, model.nv)))
     with pytest.raises(ValueError, match=rf"needs \(T, {model.nq}\)") as err:
         record_trajectory(wrong, tmp_path / "wrong.rrd", robot=cassie_mjcf, playback_rate_hz=None)
@@ -236,7 +236,7 @@ def test_library_holds_one_mesh_set_for_all_entries(tmp_path, model, scene):
     rerun_verify(path)
     rrd = read_rrd(path)
     meshes = [e for e, c in rrd.items() if any("Mesh3D:vertex_positions" in x for x in c)]
-    assert len(meshes) == 25 and all(e.startswith("/library/cassie/") for e in meshes)
+    assert len(meshes) == 25 and all(e.startswith("/library/robot/") for e in meshes)
     g = visible_mesh_geoms(model)[0]   # the pelvis mesh
     entity = next(e for e in meshes if e.endswith("/" + model.mesh(model.geom_dataid[g]).name))
     times, poses = timed(rrd[entity], "InstancePoses3D:translations")
@@ -260,7 +260,7 @@ def test_rollout_recording_draws_the_robot_beside_its_reference(tmp_path, model,
     path = record_rollout(tmp_path / "roll.rrd", scene, roll, entity="eval", side_offset=1.0)
     rerun_verify(path)
     rrd = read_rrd(path)
-    times, translations = timed(rrd["/eval/robot/world/cassie/cassie-pelvis"],
+    times, translations = timed(rrd["/eval/robot/world/robot/cassie-pelvis"],
                                 "Transform3D:translation")
     assert np.allclose(times, t)
     pelvis = model.body("cassie-pelvis").id

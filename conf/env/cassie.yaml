@@ -2,14 +2,17 @@
 # Cassie running environment (paper §V): 40 Hz policy over MuJoCo, 250-step episodes.
 # Every setting and its default lives once, in the schema srbm/env/schema.py (EnvConfig); this
 # file states only what differs from it. Layout of the observation and the initial-state
-# distribution: srbm/env/cassie_env.py (module docstring). Terminations: the `termination` group
+# distribution: srbm/env/locomotion_env.py (module docstring). Terminations: the `termination` group
 # (conf/termination/). MuJoCo's solver and timestep: env/sim=fast (default, measured in
 # docs/benchmarks.md) | paper (2 kHz PGS, the model's own), or any key, e.g. env.sim.timestep=0.0005.
 defaults:
-  - /schema/env/cassie@_here_
+  - /schema/env/locomotion@_here_
   - sim: fast
+  - observation: paper          # the observation's terms (conf/env/observation/)
   - _self_
 
+name: cassie
+robot: ${oc.select:robot.model,null}   # the composed robot's description (conf/robot/<name>.yaml: model); null: the default robot's
 pd:                       # joint-space gains per leg (hip roll, hip yaw, hip pitch, knee, foot), mirrored
   kp: [100.0, 100.0, 88.0, 96.0, 50.0]   # N m / rad (the OSU Cassie PD gains)
   kd: [10.0, 10.0, 8.0, 9.6, 5.0]        # N m s / rad

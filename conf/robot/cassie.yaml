@@ -1,5 +1,5 @@
 # Cassie as a single rigid body (paper §III) plus the limits of the transferability
-# constraints (§IV-C). Mass and inertia: `python -m srbm.cassie_model` reads them off the
+# constraints (§IV-C). Mass and inertia: `python -m srbm.robot_model` reads them off the
 # MuJoCo model (../shared/models/cassie/cassie.xml, the simulator's standing pose); the test
 # tests/test_robot_params.py checks these numbers against that function. Schema (and the one
 # default, gravity 9.81 m/s^2): srbm/config.py, RobotConfig.
@@ -23,3 +23,21 @@ force_max: 1000.0         # F_max, N per foot (about 3 body weights)
 yank_max: 15000.0         # Ḟ_max, N/s on F_z
 omega_max: 6.0            # ω_max, rad/s per body-frame component
 delta_min: 0.08           # δ_min, m: foot at least this far to its side of the CoM line
+
+model:                    # the full-body description (schema: srbm/robot_model.py RobotModel): Cassie's parts, named once
+  name: cassie
+  env_var: SRBM_CASSIE_MJCF          # the model file's path; else ../shared/models/cassie/cassie.xml; else Menagerie
+  shared: models/cassie/cassie.xml
+  menagerie: agility_cassie
+  base_body: cassie-pelvis
+  motors: [left-hip-roll, left-hip-yaw, left-hip-pitch, left-knee, left-foot,          # the policy's actions, in order
+           right-hip-roll, right-hip-yaw, right-hip-pitch, right-knee, right-foot]
+  passive_joints: [left-shin, left-tarsus, right-shin, right-tarsus]                  # observed, not actuated
+  spring_joints: [left-shin, left-heel-spring, right-shin, right-heel-spring]         # held at rest by the retargeting
+  foot_bodies: [left-foot, right-foot]
+  foot_sites: [left-foot-pt, right-foot-pt]
+  # the simulator's standing configuration (osudrl/cassie-mujoco-sim qpos_init) for the 35-qpos
+  # model: pelvis slide x/y/z + ball quaternion, then 14 joints per leg
+  standing_qpos: [0, 0, 1.01, 1, 0, 0, 0,
+                  0.0045, 0, 0.4973, 0.9785, -0.0164, 0.01787, -0.2049, -1.1997, 0, 1.4267, 0, -1.5244, 1.5244, -1.5968,
+                  -0.0045, 0, 0.4973, 0.9786, 0.00386, -0.01524, -0.2051, -1.1997, 0, 1.4267, 0, -1.5244, 1.5244, -1.5968]

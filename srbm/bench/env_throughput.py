@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import os
 import time
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import torch
 
 from srbm.env.synthetic import SyntheticProvider
 from srbm.io import atomic_write_json
+from srbm.robot_model import DEFAULT_ROBOT
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 BENCH_OVERRIDES = {
@@ -57,7 +57,7 @@ def sim_setting(name: str, **overrides) -> dict:
 
     from srbm.config import compose
 
-    cfg = OmegaConf.to_container(compose(["+env=cassie", f"env/sim={name}"], config_name=None).env.sim)
+    cfg = OmegaConf.to_container(compose([f"+env={DEFAULT_ROBOT}", f"env/sim={name}"], config_name=None).env.sim)
     cfg.update({k: v for k, v in overrides.items() if v is not None})
     return cfg
 
@@ -69,7 +69,7 @@ def _configs(reward: str, sim: dict):
 
     from srbm.config import compose
 
-    cfg = compose(["+env=cassie", f"+reward={reward}"], config_name=None)
+    cfg = compose([f"+env={DEFAULT_ROBOT}", f"+reward={reward}"], config_name=None)
     env_cfg = OmegaConf.merge(cfg.env, BENCH_OVERRIDES, {"sim": sim})
     return env_cfg, cfg.reward, OmegaConf.create({"name": "none", "terms": {}})
 
@@ -181,8 +181,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--workers", type=int, default=0, help="also time a ParallelEnv of N workers")
     parser.add_argument("--mjcf", default=None,
-                        help="cassie.xml (default: SRBM_CASSIE_MJCF, else ../shared/models/cassie/cassie.xml "
-                             "beside the repository when present, else Menagerie)")
+                        help="the model file (default: the robot's environment variable, else ../shared beside "
+                             "the repository when present, else Menagerie)")
     parser.add_argument("--reward", default="reference")
     for key, kind in (("solver", str), ("iterations", int), ("ls-iterations", int), ("timestep", float)):
         parser.add_argument(f"--fast-{key}", type=kind, default=None,
@@ -191,9 +191,6 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     if not 0 < args.steps < 250:
         parser.error("--steps must be in 1..249 (no episode may end while timing)")
-    if args.mjcf is None and not os.environ.get("SRBM_CASSIE_MJCF"):
-        beside = Path(__file__).resolve().parents[3] / "shared/models/cassie/cassie.xml"
-        args.mjcf = str(beside) if beside.is_file() else None
     torch.set_num_threads(1)
     sims = {"paper": sim_setting("paper"),
             "fast": sim_setting("fast", solver=args.fast_solver, iterations=args.fast_iterations,

@@ -17,8 +17,6 @@ how far the paper's own discretisation is from converged.
 from __future__ import annotations
 
 import argparse
-import os
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -27,6 +25,7 @@ from srbm.bench.env_throughput import BENCH_TERMINATION, sim_setting
 from srbm import rotations as quat
 from srbm.env.synthetic import SyntheticProvider
 from srbm.io import atomic_write_json
+from srbm.robot_model import DEFAULT_ROBOT
 
 
 
@@ -37,7 +36,7 @@ def _env(sim: dict, seed: int, mjcf, speed: float):
 
     from srbm.config import compose
 
-    cfg = compose(["+env=cassie", "+reward=reference"], config_name=None)   # as the CLI composes them
+    cfg = compose([f"+env={DEFAULT_ROBOT}", "+reward=reference"], config_name=None)   # as the CLI composes them
     env_cfg = OmegaConf.merge(cfg.env, {"sim": sim, "command": {"speed": float(speed)}})
     return make_env(env_cfg, cfg.reward, OmegaConf.create({"name": "none", "terms": {}}),
                     SyntheticProvider(), mjcf=mjcf, num_envs=1, seed=seed, termination_cfg=BENCH_TERMINATION)
@@ -103,9 +102,6 @@ def main(argv=None) -> dict:
     parser.add_argument("--yardstick", action="store_true", help="also: paper vs PGS at 0.25 ms")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
-    if args.mjcf is None and not os.environ.get("SRBM_CASSIE_MJCF"):
-        beside = Path(__file__).resolve().parents[3] / "shared/models/cassie/cassie.xml"
-        args.mjcf = str(beside) if beside.is_file() else None
     torch.set_num_threads(1)
     fast = sim_setting("fast", solver=args.fast_solver, iterations=args.fast_iterations,
                        ls_iterations=args.fast_ls_iterations, timestep=args.fast_timestep)

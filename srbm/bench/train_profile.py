@@ -158,7 +158,7 @@ def update(trainer, steps: int) -> dict:
 
 
 def main(argv=None) -> dict:
-    from srbm.bench.train_throughput import REPO, compose
+    from srbm.bench.train_throughput import compose
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=400, help="batched collection steps per path")
@@ -167,8 +167,7 @@ def main(argv=None) -> dict:
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    mjcf = os.environ.get("SRBM_CASSIE_MJCF") or str(REPO.parent / "shared/models/cassie/cassie.xml")
-    cfg = compose([f"robot.mjcf={mjcf}", "train.rerun=false", "train.eval.every=-1", "train.progress=false",
+    cfg = compose(["train.rerun=false", "train.eval.every=-1", "train.progress=false",
                    *args.overrides])
     from srbm.rl.trainer import Trainer
     from srbm.tasks.reference import load_provider

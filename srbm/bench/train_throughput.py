@@ -29,11 +29,12 @@ def compose(overrides: list[str]):
     from omegaconf import OmegaConf
 
     from srbm.bench.solve import compose as compose_config
+    from srbm.robot_model import DEFAULT_ROBOT
 
     defaults = OmegaConf.load(REPO / "conf/config.yaml").get("defaults", [])
     groups = {next(iter(d)) for d in defaults if hasattr(d, "keys")}
     base = [f"{'' if g in groups else '+'}{g}={v}" for g, v in
-            (("train", "ppo"), ("env", "cassie"), ("reward", "reference"), ("randomization", "paper"))
+            (("train", "ppo"), ("env", DEFAULT_ROBOT), ("reward", "reference"), ("randomization", "paper"))
             if not any(o.lstrip("+").startswith(f"{g}=") for o in overrides)]
     return compose_config(["task=train", *base, *overrides])
 
@@ -45,8 +46,7 @@ def main(argv=None) -> dict:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides (train.collector.workers=4 ...)")
     args = parser.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    mjcf = os.environ.get("SRBM_CASSIE_MJCF") or str(REPO.parent / "shared/models/cassie/cassie.xml")
-    overrides = [f"robot.mjcf={mjcf}", "train.rerun=false", "train.eval.every=-1", "train.checkpoint_every=1000000",
+    overrides = ["train.rerun=false", "train.eval.every=-1", "train.checkpoint_every=1000000",
                  "train.progress=false", *args.overrides]
     cfg = compose(overrides)
     from srbm.rl.collector import worker_count

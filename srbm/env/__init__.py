@@ -19,8 +19,8 @@ ENV_BACKENDS: Registry[Callable[..., Any]] = Registry("environment backend")
 
 @ENV_BACKENDS.register("mujoco")
 def _mujoco_backend(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs):
-    from srbm.env.cassie_env import CassieEnv
-    return CassieEnv(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs)
+    from srbm.env.locomotion_env import LocomotionEnv
+    return LocomotionEnv(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs)
 
 
 def make_env(env_cfg, reward_cfg, randomization_cfg, provider, mjcf=None, num_envs: int = 1,

@@ -66,21 +66,19 @@ def _feedforward(env) -> "FeedforwardTorques":
     """The env's torque tables, built on first use from its (unrandomized) model."""
     tables = getattr(env, "_feedforward_torques", None)
     if tables is None:
-        from srbm.env.schema import MOTOR_NAMES
-
-        tables = env._feedforward_torques = FeedforwardTorques(env.sim.base, MOTOR_NAMES)
+        tables = env._feedforward_torques = FeedforwardTorques(env.sim.base, env.robot.motors, env.robot)
     return tables
 
 
 class FeedforwardTorques:
-    """Static motor torques (MOTOR_NAMES order, N m) of each reference at ``FEEDFORWARD_GRID + 1``
+    """Static motor torques (the robot's motor order, N m) of each reference at ``FEEDFORWARD_GRID + 1``
     phases 0, 1/G, ..., 1, computed once per reference and kept (keyed by the reference object)."""
 
-    def __init__(self, model, motor_names: list[str]) -> None:
+    def __init__(self, model, motor_names: list[str], robot=None) -> None:
         from srbm.fullbody.model import Kinematics
         from srbm.fullbody.statics import Statics
 
-        self._statics = Statics(Kinematics(model))
+        self._statics = Statics(Kinematics(model, robot))
         order = {name: k for k, name in enumerate(self._statics.kin.motor_names)}
         missing = [n for n in motor_names if n not in order]
         if missing:

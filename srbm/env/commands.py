@@ -14,7 +14,7 @@ speed of the running reference it tracks:
 The environment switches a robot's reference when its rounded speed changes. The gait phase is
 kept (both references are the same cycle of modes, only the timing differs), and so is the
 reference's horizontal CoM path: the new reference is shifted so that its CoM continues where the
-old one was (:meth:`srbm.env.cassie_env.CassieEnv.reference_at` adds the shift).
+old one was (:meth:`srbm.env.locomotion_env.LocomotionEnv.reference_at` adds the shift).
 
 Requests come from event terms (mode ``interval``, called before every policy step with the
 robot's episode time ``t`` and these commands):

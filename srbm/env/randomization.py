@@ -7,7 +7,7 @@ the environment is built), ``reset`` (at every episode start, the default) or ``
 disturbance such as a push); ``params`` are
 checked against the function's signature (after ``sim, i, rng``) when the manager is built. Each function draws from the
 robot's own generator (seeded from the environment's seed, so a seed reproduces every draw) and
-sets a model quantity from its *default* (the value in :attr:`BatchedCassie.base`), never from
+sets a model quantity from its *default* (the value in :attr:`BatchedRobot.base`), never from
 the previous draw. What each term changes, exactly:
 
 * ``policy_rate``      ``sim.substeps[i] = round(base_substeps / f)``, f ~ U(range): the policy

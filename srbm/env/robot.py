@@ -1,9 +1,9 @@
-"""Cassie in MuJoCo for the environment: the model, its name-based index map and the PD servos.
+"""The robot in MuJoCo for the environment: the model, its name-based index map and the PD servos.
 
-Everything is addressed by name (joints, actuators, bodies), so both the simulator's
-``cassie.xml`` (pelvis on 3 slide joints + a ball joint, with a floor) and MuJoCo Menagerie's
-``agility_cassie`` (a free joint; its ``scene.xml`` adds the floor) work. A model without a
-floor gets one (a plane named ``floor``) when it is loaded from a file.
+Everything is addressed by the names of the robot description (:class:`srbm.robot_model.RobotModel`:
+base body, motors, passive joints, feet), so a base on a free joint (MuJoCo Menagerie's models)
+and one on 3 slide joints + a ball joint (the Cassie simulator's ``cassie.xml``) both work. A
+model without a floor gets one (a plane named ``floor``) when it is loaded from a file.
 
 The joint PD loop runs inside MuJoCo at the simulation rate: each motor's actuator is turned
 into a position servo on its joint (``gain = kp / gear^2``, ``bias = [0, -kp / gear^2,
@@ -20,20 +20,16 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from srbm.cassie_model import load_cassie_model, resolve_mjcf, standing_qpos
+from srbm.robot_model import RobotModel, load_model, resolve_mjcf, standing_qpos
 
-PELVIS_BODY = "cassie-pelvis"
-MOTOR_JOINTS = ("left-hip-roll", "left-hip-yaw", "left-hip-pitch", "left-knee", "left-foot",
-                "right-hip-roll", "right-hip-yaw", "right-hip-pitch", "right-knee", "right-foot")
-PASSIVE_JOINTS = ("left-shin", "left-tarsus", "right-shin", "right-tarsus")
-FOOT_BODIES = ("left-foot", "right-foot")
 FLOOR_GEOM = "floor"
 
 
-def _id(model, kind, name: str) -> int:
+def _id(model, kind, name: str, robot: RobotModel) -> int:
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
-        raise KeyError(f"the Cassie model has no {kind.name[5:].lower()} named {name!r}")
+        raise KeyError(f"the {robot.name} model has no {kind.name[5:].lower()} named {name!r} "
+                       f"(robot.model names it)")
     return index
 
 
@@ -44,14 +40,15 @@ def _has_floor(model) -> bool:
     return False
 
 
-def build_model(mjcf: str | os.PathLike | None = None):
-    """The compiled Cassie model (see :func:`srbm.cassie_model.load_cassie_model`) with a floor."""
-    model = load_cassie_model(mjcf)
+def build_model(mjcf: str | os.PathLike | None = None, robot: RobotModel | None = None):
+    """The compiled robot model (see :func:`srbm.robot_model.load_model`) with a floor."""
+    robot = RobotModel.from_plain(robot)
+    model = load_model(mjcf, robot)
     if _has_floor(model):
         return model
-    path = resolve_mjcf(mjcf)
+    path = resolve_mjcf(mjcf, robot)
     if path is None:
-        raise RuntimeError("the Cassie model has no floor and no file to add one to")
+        raise RuntimeError(f"the {robot.name} model has no floor and no file to add one to")
     return add_floor(mujoco.MjSpec.from_file(str(path)))
 
 
@@ -62,21 +59,22 @@ def add_floor(spec) -> "mujoco.MjModel":
 
 
 @dataclass
-class CassieLayout:
-    """Where each named quantity lives in qpos, qvel, the actuators and the bodies."""
+class RobotLayout:
+    """Where each named quantity of the robot description lives in qpos, qvel, the actuators and
+    the bodies (motors in the description's order)."""
 
     pelvis_body: int
     pelvis_qpos_pos: np.ndarray      # (3,) qpos addresses of the pelvis x, y, z
     pelvis_qpos_quat: np.ndarray     # (4,) qpos addresses of the pelvis quaternion (w, x, y, z)
     pelvis_dof_lin: np.ndarray       # (3,) dofs of the pelvis linear velocity (world frame)
     pelvis_dof_ang: np.ndarray       # (3,) dofs of the pelvis angular velocity (body frame)
-    motor_qpos: np.ndarray           # (10,) in MOTOR_JOINTS order
-    motor_dof: np.ndarray            # (10,)
-    motor_actuator: np.ndarray       # (10,) actuator ids
-    gear: np.ndarray                 # (10,)
-    torque_limit: np.ndarray         # (10,) joint torque limit = gear * ctrlrange
-    passive_qpos: np.ndarray         # (4,) in PASSIVE_JOINTS order
-    passive_dof: np.ndarray          # (4,)
+    motor_qpos: np.ndarray           # (motors,) in robot.motors order
+    motor_dof: np.ndarray            # (motors,)
+    motor_actuator: np.ndarray       # (motors,) actuator ids
+    gear: np.ndarray                 # (motors,)
+    torque_limit: np.ndarray         # (motors,) joint torque limit = gear * ctrlrange
+    passive_qpos: np.ndarray         # (passive,) in robot.passive_joints order
+    passive_dof: np.ndarray          # (passive,)
     foot_body: np.ndarray            # (2,) left, right
     foot_geoms: tuple[np.ndarray, np.ndarray]   # colliding geoms of each foot
     floor_geom: int
@@ -84,11 +82,14 @@ class CassieLayout:
     robot_bodies: np.ndarray         # every body but the world
     joint_qpos: dict[str, int]       # hinge/slide joint name -> qpos address
     joint_dof: dict[str, int]        # joint name -> first dof
+    robot: RobotModel                # the description the names came from
 
     @classmethod
-    def from_model(cls, model) -> "CassieLayout":
+    def from_model(cls, model, robot: RobotModel | None = None) -> "RobotLayout":
+        """The layout of ``model`` under ``robot``'s names (None: the default robot's)."""
+        robot = RobotModel.from_plain(robot)
         J = mujoco.mjtObj.mjOBJ_JOINT
-        pelvis = _id(model, mujoco.mjtObj.mjOBJ_BODY, PELVIS_BODY)
+        pelvis = _id(model, mujoco.mjtObj.mjOBJ_BODY, robot.base_body, robot)
         pelvis_joints = [j for j in range(model.njnt) if model.jnt_bodyid[j] == pelvis]
         types = [int(model.jnt_type[j]) for j in pelvis_joints]
         if types == [mujoco.mjtJoint.mjJNT_FREE]:
@@ -99,10 +100,11 @@ class CassieLayout:
             slides = [j for j in pelvis_joints if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE]
             balls = [j for j in pelvis_joints if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL]
             if len(slides) != 3 or len(balls) != 1:
-                raise ValueError("the pelvis must have a free joint, or 3 slide joints and a ball joint")
+                raise ValueError(f"the base body {robot.base_body!r} must have a free joint, or 3 slide joints "
+                                 "and a ball joint")
             order = [int(np.argmax(np.abs(model.jnt_axis[j]))) for j in slides]
             if sorted(order) != [0, 1, 2] or model.body_parentid[pelvis] != 0:
-                raise ValueError("the pelvis slide joints must be along the world x, y and z axes")
+                raise ValueError(f"the slide joints of {robot.base_body!r} must be along the world x, y and z axes")
             by_axis = [slides[order.index(k)] for k in range(3)]
             pos = np.array([model.jnt_qposadr[j] for j in by_axis])
             lin = np.array([model.jnt_dofadr[j] for j in by_axis])
@@ -110,9 +112,9 @@ class CassieLayout:
             ang = np.arange(model.jnt_dofadr[balls[0]], model.jnt_dofadr[balls[0]] + 3)
         base_dofs = set(lin.tolist()) | set(ang.tolist())
 
-        motor_jnt = [_id(model, J, n) for n in MOTOR_JOINTS]
+        motor_jnt = [_id(model, J, n, robot) for n in robot.motors]
         actuators = []
-        for j, name in zip(motor_jnt, MOTOR_JOINTS):
+        for j, name in zip(motor_jnt, robot.motors):
             match = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
                      and model.actuator_trnid[a, 0] == j]
             if len(match) != 1:
@@ -120,8 +122,8 @@ class CassieLayout:
             actuators.append(match[0])
         actuators = np.array(actuators)
         gear = model.actuator_gear[actuators, 0].copy()
-        passive_jnt = [_id(model, J, n) for n in PASSIVE_JOINTS]
-        feet = np.array([_id(model, mujoco.mjtObj.mjOBJ_BODY, n) for n in FOOT_BODIES])
+        passive_jnt = [_id(model, J, n, robot) for n in robot.passive_joints]
+        feet = np.array([_id(model, mujoco.mjtObj.mjOBJ_BODY, n, robot) for n in robot.foot_bodies])
         colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
         foot_geoms = tuple(np.flatnonzero((model.geom_bodyid == b) & colliding) for b in feet)
         floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
@@ -144,12 +146,12 @@ class CassieLayout:
             motor_dof=np.array([model.jnt_dofadr[j] for j in motor_jnt]),
             motor_actuator=actuators, gear=gear,
             torque_limit=gear * np.abs(model.actuator_ctrlrange[actuators]).max(axis=1),
-            passive_qpos=np.array([model.jnt_qposadr[j] for j in passive_jnt]),
-            passive_dof=np.array([model.jnt_dofadr[j] for j in passive_jnt]),
+            passive_qpos=np.array([model.jnt_qposadr[j] for j in passive_jnt], dtype=int),
+            passive_dof=np.array([model.jnt_dofadr[j] for j in passive_jnt], dtype=int),
             foot_body=feet, foot_geoms=foot_geoms, floor_geom=int(floor),
             robot_dofs=np.array([d for d in range(model.nv) if d not in base_dofs]),
             robot_bodies=np.arange(1, model.nbody),
-            joint_qpos=joint_qpos, joint_dof=joint_dof,
+            joint_qpos=joint_qpos, joint_dof=joint_dof, robot=robot,
         )
 
     def dofs_of(self, joints: list[str] | None) -> np.ndarray:
@@ -161,12 +163,13 @@ class CassieLayout:
         return np.array([self.joint_dof[j] for j in joints])
 
 
-def configure_pd(model, layout: CassieLayout, kp: np.ndarray, kd: np.ndarray) -> None:
-    """Turn the 10 motors into joint-space PD servos with the motors' torque limits (in place)."""
+def configure_pd(model, layout: RobotLayout, kp: np.ndarray, kd: np.ndarray) -> None:
+    """Turn the motors into joint-space PD servos with the motors' torque limits (in place)."""
     kp = np.asarray(kp, float)
     kd = np.asarray(kd, float)
-    if kp.shape != (10,) or kd.shape != (10,):
-        raise ValueError("kp and kd need one value per motor (10)")
+    n = len(layout.motor_actuator)
+    if kp.shape != (n,) or kd.shape != (n,):
+        raise ValueError(f"kp and kd need one value per motor ({n})")
     for k, a in enumerate(layout.motor_actuator):
         g = layout.gear[k]
         limit = layout.torque_limit[k] / g
@@ -182,15 +185,15 @@ def configure_pd(model, layout: CassieLayout, kp: np.ndarray, kd: np.ndarray) ->
         model.actuator_forcerange[a] = [-limit, limit]
 
 
-def nominal_qpos(model) -> np.ndarray:
-    return standing_qpos(model)
+def nominal_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
+    return standing_qpos(model, robot)
 
 
-def foot_rest_offset(model, layout: CassieLayout, foot_point: np.ndarray) -> np.ndarray:
+def foot_rest_offset(model, layout: RobotLayout, foot_point: np.ndarray) -> np.ndarray:
     """Height (2,) of each foot point above the lowest point of that foot's collision geoms,
     in the nominal standing pose: the foot point's height when the foot stands flat."""
     data = mujoco.MjData(model)
-    data.qpos[:] = nominal_qpos(model)
+    data.qpos[:] = nominal_qpos(model, layout.robot)
     mujoco.mj_forward(model, data)
     out = np.zeros(2)
     for f, b in enumerate(layout.foot_body):

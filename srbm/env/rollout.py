@@ -1,6 +1,6 @@
 """The one episode loop, and the policies of ``task=rollout``.
 
-:func:`run_episode` steps an environment (a :class:`~srbm.env.cassie_env.CassieEnv`, bare or
+:func:`run_episode` steps an environment (a :class:`~srbm.env.locomotion_env.LocomotionEnv`, bare or
 wrapped in TorchRL transforms) from a reset until its episode ends or ``max_steps`` steps, with
 ``policy`` choosing the actions, and keeps what ``observe(td, action)`` takes of the state after
 the reset (``action`` None) and after every step; :func:`run_first_episodes` runs every robot

@@ -16,9 +16,6 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-MOTOR_NAMES = ["left-hip-roll", "left-hip-yaw", "left-hip-pitch", "left-knee", "left-foot",
-               "right-hip-roll", "right-hip-yaw", "right-hip-pitch", "right-knee", "right-foot"]
-
 
 # ---------------------------------------------------------------------- env
 @dataclass
@@ -43,7 +40,7 @@ class SimConfig:
 
 @dataclass
 class PDConfig:
-    # joint-space PD gains (N m / rad, N m s / rad) in MOTOR_NAMES order, and the scale that
+    # joint-space PD gains (N m / rad, N m s / rad) in the robot's motor order (robot.model.motors), and the scale that
     # maps an action in [-1, 1] to a set-point offset (rad) around the nominal standing pose
     kp: list[float] = MISSING
     kd: list[float] = MISSING
@@ -62,8 +59,8 @@ class InitConfig:
     tilt_noise: float = 0.05         # rad, uniform +- roll and pitch added to the reference's q
     yaw_noise: float = 0.05          # rad, uniform +- yaw
     joint_noise: float = 0.05        # rad, uniform +- on each joint in noisy_joints
-    noisy_joints: list[str] = field(default_factory=list)   # conf/env/cassie.yaml: the joints outside
-                                                             # Cassie's closed loops
+    noisy_joints: list[str] = field(default_factory=list)   # conf/env/<robot>.yaml: the joints outside
+                                                             # the robot's closed loops
     ground_clearance: float = 0.0    # m between the lowest foot point and the floor
 
 
@@ -72,8 +69,12 @@ class ObservationConfig:
     # foot point in the foot body's frame (the simulator's `left-foot-pt` site): the "estimated
     # foot position" of the observation and the foot of the foot-position rewards
     foot_point: list[float] = field(default_factory=lambda: [0.01965, 0.05375, 0.0])
-    # sensor noise: a block of the observation (OBS_LAYOUT's names, srbm/env/cassie_env.py) ->
-    # the standard deviation of zero-mean Gaussian noise added to it at every step (its units)
+    # the observation's blocks, in order: name -> {func, params, noise, clip} (srbm/env/observations.py;
+    # conf/env/observation/paper.yaml, the published policies' layout). Empty: that layout
+    # (configs saved before the observation was declared)
+    terms: dict[str, Any] = field(default_factory=dict)
+    # sensor noise: a block of the observation (a name of `terms`) -> the standard deviation of
+    # zero-mean Gaussian noise added to it at every step (its units)
     noise: dict[str, float] = field(default_factory=dict)
 
 
@@ -108,7 +109,10 @@ class TerrainConfig:
 
 @dataclass
 class EnvConfig:
-    name: str = "cassie"
+    name: Optional[str] = None   # conf/env/<name>.yaml's own name
+    # the robot's full-body description (srbm/robot_model.py RobotModel): conf/env/*.yaml takes it
+    # from the composed robot (robot.model); None: the default robot's (conf/robot/)
+    robot: Optional[Any] = None
     backend: str = "mujoco"      # srbm.env.ENV_BACKENDS: mujoco (CPU, batched in one process)
     rates: RatesConfig = field(default_factory=RatesConfig)
     pd: PDConfig = field(default_factory=PDConfig)
@@ -174,9 +178,9 @@ class RandomizationConfig:
 
 
 def register_env_schemas(cs: ConfigStore) -> None:
-    """Store the schemas: ``schema/env/cassie``, ``schema/reward/reward``,
+    """Store the schemas: ``schema/env/locomotion``, ``schema/reward/reward``,
     ``schema/randomization/randomization``."""
-    cs.store(group="schema/env", name="cassie", node=EnvConfig)
+    cs.store(group="schema/env", name="locomotion", node=EnvConfig)
     cs.store(group="schema/reward", name="reward", node=RewardConfig)
     cs.store(group="schema/termination", name="termination", node=TerminationConfig)
     cs.store(group="schema/randomization", name="randomization", node=RandomizationConfig)

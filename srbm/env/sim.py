@@ -1,7 +1,7 @@
-"""A batch of Cassie simulations (one ``MjModel`` copy and ``MjData`` per robot) in one process.
+"""A batch of robot simulations (one ``MjModel`` copy and ``MjData`` per robot) in one process.
 
 Each robot owns its model copy, so dynamics randomization can change its masses, damping and
-friction without touching the others; :attr:`BatchedCassie.base` keeps the defaults. A policy
+friction without touching the others; :attr:`BatchedRobot.base` keeps the defaults. A policy
 step sets the PD set-points and runs ``mj_step`` ``substeps[i]`` times in one call (the PD
 servo runs inside MuJoCo at the simulation rate, see :mod:`srbm.env.robot`). After stepping,
 positions, CoM quantities and body velocities are refreshed for the current state
@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from srbm import rotations as quat
-from srbm.env.robot import CassieLayout, configure_pd, foot_rest_offset, lowest_point, nominal_qpos
+from srbm.env.robot import RobotLayout, configure_pd, foot_rest_offset, lowest_point, nominal_qpos
 
 
 SOLVERS = {"PGS": mujoco.mjtSolver.mjSOL_PGS, "CG": mujoco.mjtSolver.mjSOL_CG,
@@ -87,8 +87,8 @@ class StepState:
     steps: np.ndarray | None = None           # (N,) policy steps taken in the episode
 
 
-class BatchedCassie:
-    def __init__(self, model, layout: CassieLayout, num: int, *, kp, kd, substeps: int,
+class BatchedRobot:
+    def __init__(self, model, layout: RobotLayout, num: int, *, kp, kd, substeps: int,
                  foot_point, max_joint_velocity: float = 1e3) -> None:
         model = copy.deepcopy(model)
         configure_pd(model, layout, kp, kd)
@@ -103,7 +103,7 @@ class BatchedCassie:
         self.foot_point = np.asarray(foot_point, float)
         self.rest_offset = foot_rest_offset(model, layout, self.foot_point)
         self.max_joint_velocity = float(max_joint_velocity)
-        self.nominal_qpos = nominal_qpos(model)
+        self.nominal_qpos = nominal_qpos(model, layout.robot)
         self.nominal_motor = self.nominal_qpos[layout.motor_qpos].copy()
 
         # geom -> foot (0 / 1) or -1; body names for the floor-contact terms
@@ -115,7 +115,7 @@ class BatchedCassie:
         self.body_id = {model.body(b).name: b for b in range(model.nbody)}
         self._sel = np.concatenate([[layout.pelvis_body], layout.foot_body])
         self._act = layout.motor_actuator
-        self._act_is_range = bool(np.array_equal(self._act, np.arange(10)) and model.nu == 10)
+        self._act_is_range = bool(np.array_equal(self._act, np.arange(model.nu)))
         self._warnings = np.zeros(self.num, dtype=np.int64)
         self._force = np.zeros(6)
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from srbm.cassie_model import load_cassie_model
+from srbm.robot_model import DEFAULT_ROBOT, default_robot_model, load_model
 from srbm.fullbody.config import RetargetConfig
 from srbm.fullbody.feasibility import kinematics_verdict
 from srbm.fullbody.retarget import Retargeter
@@ -38,11 +38,14 @@ def _trajectories(path: Path):
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m srbm.fullbody", description=__doc__.splitlines()[0])
     parser.add_argument("paths", nargs="+", type=Path)
-    parser.add_argument("--mjcf", default=None, help="cassie.xml (default: $SRBM_CASSIE_MJCF or Menagerie)")
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, help="conf/robot/<name>.yaml (default: %(default)s)")
+    parser.add_argument("--mjcf", default=None, help="the model file (default: the robot's environment variable, "
+                                                     "../shared, or Menagerie)")
     args = parser.parse_args(argv)
     try:
-        model = load_cassie_model(args.mjcf)
-        retargeter = Retargeter(model, RetargetConfig())
+        robot = default_robot_model(args.robot)
+        model = load_model(args.mjcf, robot)
+        retargeter = Retargeter(model, RetargetConfig(), robot=robot)
         rows, total = [], 0.0
         for path in args.paths:
             previous = None
@@ -53,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
                 elapsed = time.perf_counter() - start
                 total += elapsed
                 previous = motion
-                v = kinematics_verdict(motion, tr, model)
+                v = kinematics_verdict(motion, tr, model, robot=robot)
                 rows.append(v)
                 print(f"{name}: {'feasible' if v['feasible'] else 'NOT feasible'}  "
                       f"CoM {1e3 * v['max_com_error_m']:.3f} mm  foot {1e3 * v['max_foot_error_m']:.3f} mm  "

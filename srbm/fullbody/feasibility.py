@@ -1,4 +1,4 @@
-"""The kinematics verdict: can Cassie's legs and motors do what the SRBM trajectory asks?
+"""The kinematics verdict: can the robot's legs and motors do what the SRBM trajectory asks?
 
 :func:`kinematics_verdict` re-measures the retargeted configurations in plain MuJoCo (it does
 not trust the residuals stored with the motion), computes the quasi-static motor torques of
@@ -54,7 +54,7 @@ def torque_ratios(kin: Kinematics, tr: Trajectory, qpos: np.ndarray) -> tuple[np
 
 
 def kinematics_verdict(motion: FullBodyMotion | None, tr: Trajectory, model,
-                       tol: FeasibilityTolerances | None = None) -> dict:
+                       tol: FeasibilityTolerances | None = None, robot=None) -> dict:
     """``{feasible, max_com_error_m, max_foot_error_m, max_loop_error_m, min_joint_margin_rad,
     max_torque_ratio, worst_knot, reason}`` for ``motion`` (None: the trajectory's own qpos)."""
     tol = tol or FeasibilityTolerances()
@@ -64,7 +64,7 @@ def kinematics_verdict(motion: FullBodyMotion | None, tr: Trajectory, model,
     qpos = np.asarray(qpos, dtype=float)
     if qpos.shape[0] != tr.num_knots:
         raise ValueError(f"the motion has {qpos.shape[0]} knots, the trajectory {tr.num_knots}")
-    kin = Kinematics(model)
+    kin = Kinematics(model, robot)   # robot None: the default robot's description
     if qpos.shape[1] != kin.model.nq:
         raise ValueError(f"the motion's qpos has {qpos.shape[1]} entries, the model nq = {kin.model.nq}")
     per_knot = measure_residuals(kin, tr, qpos)

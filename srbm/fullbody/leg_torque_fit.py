@@ -1,6 +1,6 @@
 """Fit a leg's moment arms ``G(r)`` (:mod:`srbm.leg_torque`) to the exact statics of the model.
 
-``python -m srbm.fullbody.leg_torque_fit [--mjcf FILE] [--out conf/robot/leg_torque/cassie.yaml]``
+``python -m srbm.fullbody.leg_torque_fit [--robot NAME] [--mjcf FILE] [--out conf/robot/leg_torque/<NAME>.yaml]``
 
 1. Poses: the left foot on a grid over the leg's spherical coordinates (hip-to-foot length,
    fore-aft and sideways angle; the region of conf/constraints' leg_length, leg_cone and
@@ -156,8 +156,9 @@ def _reachable(retargeter: Retargeter, hip, offsets: np.ndarray, poses=OTHER_FOO
 
 
 def build_fit(model, *, hip=DEFAULT_HIP, degree: int = 4, counts=(24, 22, 9), check: int = 600,
-              seed: int = 0, other_foot=OTHER_FOOT, mjcf: str | None = None, log=print) -> LegTorqueFit:
-    retargeter = Retargeter(model, RetargetConfig())
+              seed: int = 0, other_foot=OTHER_FOOT, mjcf: str | None = None, log=print,
+              robot=None) -> LegTorqueFit:
+    retargeter = Retargeter(model, RetargetConfig(), robot=robot)
     kin = retargeter.kin
     n_leg = len(kin.motor_names) // 2
     start = time.perf_counter()
@@ -212,20 +213,24 @@ def to_yaml(fit: LegTorqueFit) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from srbm.cassie_model import load_cassie_model, resolve_mjcf
     from srbm.io import atomic_write_text
+    from srbm.robot_model import DEFAULT_ROBOT, default_robot_model, load_model, resolve_mjcf
 
     ap = argparse.ArgumentParser(prog="python -m srbm.fullbody.leg_torque_fit", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--mjcf", default=None, help="robot model (default: $SRBM_CASSIE_MJCF, else MuJoCo Menagerie)")
-    ap.add_argument("--out", default="conf/robot/leg_torque/cassie.yaml")
+    ap.add_argument("--robot", default=DEFAULT_ROBOT, help="conf/robot/<name>.yaml (default: %(default)s)")
+    ap.add_argument("--mjcf", default=None, help="the model file (default: the robot's environment variable, "
+                                                 "../shared, or MuJoCo Menagerie)")
+    ap.add_argument("--out", default=None, help="default: conf/robot/leg_torque/<robot>.yaml")
     ap.add_argument("--degree", type=int, default=4)
     ap.add_argument("--other-foot", nargs="+", default=list(OTHER_FOOT),
                     help="the right foot's poses: mirror and/or depth=<m> below its hip")
     ap.add_argument("--check", type=int, default=600, help="random held-out poses")
     args = ap.parse_args(argv)
-    mjcf = resolve_mjcf(args.mjcf)
-    fit = build_fit(load_cassie_model(args.mjcf), degree=args.degree, check=args.check, other_foot=tuple(args.other_foot),
-                    mjcf=str(mjcf) if mjcf else None)
+    robot = default_robot_model(args.robot)
+    args.out = args.out or f"conf/robot/leg_torque/{args.robot}.yaml"
+    mjcf = resolve_mjcf(args.mjcf, robot)
+    fit = build_fit(load_model(args.mjcf, robot), degree=args.degree, check=args.check, other_foot=tuple(args.other_foot),
+                    mjcf=str(mjcf) if mjcf else None, robot=robot)
     atomic_write_text(args.out, to_yaml(fit))
     print(f"wrote {args.out}")
     return 0

@@ -1,4 +1,5 @@
-"""What the retargeting needs to know about the Cassie model, looked up by name once.
+"""What the retargeting needs to know about the robot's model, looked up by name once (the names:
+the robot description, :class:`srbm.robot_model.RobotModel`).
 
 :class:`Kinematics` holds a private copy of the model (contacts disabled: the IK and the
 measurements only need kinematics and the closed-chain rows) and the addresses of the pelvis,
@@ -15,17 +16,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-PELVIS_BODY = "cassie-pelvis"
-FOOT_SITES = ("left-foot-pt", "right-foot-pt")
-FOOT_BODIES = ("left-foot", "right-foot")
-SPRING_JOINTS = ("left-shin", "left-heel-spring", "right-shin", "right-heel-spring")
+from srbm.robot_model import RobotModel
+
 EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)   # an int: comparing an array to the enum is ~10x slower
 
 
-def _id(model, kind, name: str) -> int:
+def _id(model, kind, name: str, robot: RobotModel) -> int:
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
-        raise KeyError(f"the Cassie model has no {kind.name[5:].lower()} named {name!r}")
+        raise KeyError(f"the {robot.name} model has no {kind.name[5:].lower()} named {name!r} (robot.model names it)")
     return index
 
 
@@ -50,16 +49,17 @@ class Measurement:
 
 
 class Kinematics:
-    def __init__(self, model) -> None:
+    def __init__(self, model, robot: RobotModel | None = None) -> None:
+        self.robot = robot = RobotModel.from_plain(robot)   # None: the default robot's description
         self.model = copy.deepcopy(model)
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         m = self.model
         self.data = mujoco.MjData(m)
-        self.pelvis = _id(m, mujoco.mjtObj.mjOBJ_BODY, PELVIS_BODY)
+        self.pelvis = _id(m, mujoco.mjtObj.mjOBJ_BODY, robot.base_body, robot)
         if m.body_parentid[self.pelvis] != 0:
-            raise ValueError(f"{PELVIS_BODY!r} must be a child of the world body")
-        self.foot_sites = np.array([_id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in FOOT_SITES])
-        self.foot_bodies = np.array([_id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in FOOT_BODIES])
+            raise ValueError(f"{robot.base_body!r} must be a child of the world body")
+        self.foot_sites = np.array([_id(m, mujoco.mjtObj.mjOBJ_SITE, s, robot) for s in robot.foot_sites])
+        self.foot_bodies = np.array([_id(m, mujoco.mjtObj.mjOBJ_BODY, b, robot) for b in robot.foot_bodies])
         self._check_root()
         self.quat_starts = quaternion_qpos_starts(m)
         limited = (m.jnt_limited.astype(bool) & (m.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)) | \
@@ -67,7 +67,8 @@ class Kinematics:
         self.limited_joints = np.flatnonzero(limited)
         self.limited_qpos = m.jnt_qposadr[self.limited_joints]
         self.limited_range = m.jnt_range[self.limited_joints]
-        self.spring_dofs = np.array([m.jnt_dofadr[_id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in SPRING_JOINTS])
+        self.spring_dofs = np.array([m.jnt_dofadr[_id(m, mujoco.mjtObj.mjOBJ_JOINT, j, robot)]
+                                     for j in robot.spring_joints], dtype=int)
         # motors: the joint each drives, its gear and its joint-torque limit gear * ctrlrange
         act = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT]
         self.motor_names = [m.actuator(a).name for a in act]
@@ -87,9 +88,10 @@ class Kinematics:
         slides = types == [mujoco.mjtJoint.mjJNT_SLIDE] * 3 + [mujoco.mjtJoint.mjJNT_BALL] and \
             np.allclose(m.jnt_axis[:3], np.eye(3))
         if not (free or slides) or m.jnt_bodyid[0] != self.pelvis:
-            raise ValueError("the pelvis must be on a free joint or on x/y/z slides + a ball joint")
+            raise ValueError(f"the base body {self.robot.base_body!r} must be on a free joint or on x/y/z slides + "
+                             "a ball joint")
         if slides and not np.allclose(m.qpos0[:3], m.body_pos[self.pelvis]):
-            raise ValueError("the pelvis slides must have ref equal to the body position")
+            raise ValueError(f"the slides of {self.robot.base_body!r} must have ref equal to the body position")
 
     # ------------------------------------------------------------------ evaluation
     def forward(self, qpos: np.ndarray) -> mujoco.MjData:

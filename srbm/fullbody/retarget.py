@@ -35,9 +35,9 @@ import mink
 import mujoco
 import numpy as np
 
-from srbm.cassie_model import standing_qpos
+from srbm.robot_model import standing_qpos
 from srbm.fullbody.config import RetargetConfig
-from srbm.fullbody.model import FOOT_SITES, PELVIS_BODY, Kinematics
+from srbm.fullbody.model import Kinematics
 from srbm.fullbody.swing import foot_targets
 from srbm.rotations import angle as _quat_angle, from_matrix as _quat_of, to_matrix as _rotmat, yaw_matrix as _yaw_matrix
 from srbm.trajectory import Trajectory
@@ -73,24 +73,26 @@ class FullBodyMotion:
 
 
 def retarget(tr: Trajectory, model, cfg: RetargetConfig | None = None, *,
-             initial_qpos: np.ndarray | None = None) -> FullBodyMotion:
+             initial_qpos: np.ndarray | None = None, robot=None) -> FullBodyMotion:
     """Retarget one trajectory (builds a :class:`Retargeter`; reuse one for many)."""
-    return Retargeter(model, cfg or RetargetConfig()).run(tr, initial_qpos=initial_qpos)
+    return Retargeter(model, cfg or RetargetConfig(), robot=robot).run(tr, initial_qpos=initial_qpos)
 
 
 class Retargeter:
     """The IK problem for one model, reusable across trajectories (library entries)."""
 
-    def __init__(self, model, cfg: RetargetConfig | None = None) -> None:
+    def __init__(self, model, cfg: RetargetConfig | None = None, *, robot=None) -> None:
+        """``robot``: the :class:`srbm.robot_model.RobotModel` naming the model's parts (None: the
+        default robot's)."""
         self.cfg = cfg = cfg or RetargetConfig()
-        self.kin = kin = Kinematics(model)
+        self.kin = kin = Kinematics(model, robot)
         m = kin.model
         self.configuration = mink.Configuration(m)
         self.com_task = mink.ComTask(cost=cfg.com_cost)
-        self.pelvis_task = mink.FrameTask(PELVIS_BODY, "body", position_cost=0.0,
+        self.pelvis_task = mink.FrameTask(kin.robot.base_body, "body", position_cost=0.0,
                                           orientation_cost=cfg.pelvis_orientation_cost)
         self.foot_tasks = [mink.FrameTask(site, "site", position_cost=cfg.stance_foot_cost,
-                                          orientation_cost=cfg.foot_orientation_cost) for site in FOOT_SITES]
+                                          orientation_cost=cfg.foot_orientation_cost) for site in kin.robot.foot_sites]
         self.loop_task = _ClosedChainTask(m, cost=cfg.loop_cost)
         posture_cost = np.full(m.nv, cfg.posture_cost)
         posture_cost[kin.root_dofs] = 0.0
@@ -110,7 +112,7 @@ class Retargeter:
     # ------------------------------------------------------------------ the standing pose
     def _standing_pose(self) -> np.ndarray:
         """The model's standing configuration with its closed chains solved (IK on the rods)."""
-        q = standing_qpos(self.kin.model)
+        q = standing_qpos(self.kin.model, self.kin.robot)
         conf = self.configuration
         conf.update(q)
         posture = mink.PostureTask(self.kin.model, cost=self.posture_task.cost.copy())

@@ -40,7 +40,6 @@ from srbm import rotations as quat
 from srbm.env.rollout import run_episode
 from srbm.rl.models import Models
 
-LEG_CHAIN = ("hip-pitch", "knee", "shin", "tarsus", "foot")
 FRAME_KEYS = ("t", "com", "com_vel", "pelvis_pos", "pelvis_quat", "angmom_body", "foot_pos", "foot_force",
               "reward", "ref_p", "ref_q", "ref_v", "ref_w", "ref_L", "ref_foot_pos", "ref_foot_force",
               "ref_contact", "ref_mode", "bodies", "qpos", "push_force", "speed_goal")
@@ -64,7 +63,7 @@ def rollout(models: Models, env_factory, speed: float, steps: int, seed: int = 0
     try:
         base = env.base_env
         model = base.sim.models[0]
-        chains = _leg_chains([model.body(i).name for i in range(model.nbody)])
+        chains = _leg_chains(model, base.layout)
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             episode = run_episode(env, models.collect_policy, int(steps), lambda td, action: _frame(base, td, action))
         out = {k: np.asarray([f[k] for f in episode.frames]) for k in FRAME_KEYS}
@@ -100,14 +99,15 @@ def _frame(base, td, action) -> dict[str, Any]:
     }
 
 
-def _leg_chains(names: list[str]) -> list[list[int]]:
-    index = {n: i for i, n in enumerate(names)}
-    pelvis = index.get("cassie-pelvis", 1)
+def _leg_chains(model, layout) -> list[list[int]]:
+    """Body ids from the base down each leg's kinematic tree to its foot (the stick legs drawn)."""
     chains = []
-    for side in ("left", "right"):
-        chain = [pelvis] + [index[f"{side}-{b}"] for b in LEG_CHAIN if f"{side}-{b}" in index]
-        if len(chain) > 1:
-            chains.append(chain)
+    for foot in layout.foot_body:
+        chain, body = [], int(foot)
+        while body > 0 and body != layout.pelvis_body:
+            chain.append(body)
+            body = int(model.body_parentid[body])
+        chains.append([int(layout.pelvis_body)] + chain[::-1])
     return chains
 
 

@@ -3,10 +3,10 @@ policy's plain torch modules, with no tensordict in the loop.
 
 Each of ``workers`` processes builds the same batched environment as TorchRL's collectors would
 (``env_factory(num_envs=envs_per_worker, seed=worker_seed(seed, w))``, its base
-:class:`~srbm.env.cassie_env.CassieEnv`) and a copy of the networks. Per policy step it calls
+:class:`~srbm.env.locomotion_env.LocomotionEnv`) and a copy of the networks. Per policy step it calls
 the observation normaliser and :meth:`~srbm.rl.models.NetworkCore.step` of the actor, samples
-the action from the actor's distribution, and calls :meth:`CassieEnv.step_arrays`; robots whose episode
-ended are reset with :meth:`CassieEnv.reset_arrays` and their recurrent states zeroed, as
+the action from the actor's distribution, and calls :meth:`LocomotionEnv.step_arrays`; robots whose episode
+ended are reset with :meth:`LocomotionEnv.reset_arrays` and their recurrent states zeroed, as
 TorchRL's ``step_and_maybe_reset`` with ``InitTracker``, ``StepCounter``, ``RewardSum`` and the
 state primers does. Steps are written into shared-memory buffers; the trainer's process joins
 them into one :class:`~srbm.rl.batch.RolloutBatch`.

@@ -18,7 +18,7 @@ input / output          shape                       meaning
 ======================  ==========================  =============================================
 
 The ONNX file's metadata (``metadata_props``) holds the observation layout
-(:data:`srbm.env.cassie_env.OBS_LAYOUT`), the motors in action order, the action interface
+(``env.observation.terms``, :mod:`srbm.env.observations`), the motors in action order, the action interface
 (``env.pd``: the centre the actions offset and their scale, the PD gains) and where the policy
 came from, as JSON, so a user without srbm can run it (policies/README.md shows how with
 ``onnxruntime``).
@@ -70,19 +70,22 @@ def policy_step(models) -> PolicyStep:
 
 
 def metadata(state: dict[str, Any], source: str) -> dict[str, str]:
-    from srbm.env.cassie_env import OBS_LAYOUT
-    from srbm.env.schema import MOTOR_NAMES
+    from srbm.env.observations import ObservationManager
+    from srbm.robot_model import RobotModel
 
     env = (state.get("config") or {}).get("env") or {}
+    robot = RobotModel.from_plain(env.get("robot"))   # None (a checkpoint from before robots were declared): the default
     return {
         "srbm_source": str(source),
         "srbm_env_steps": str(int(state.get("env_steps", 0))),
         "srbm_reward": str((state.get("reward") or {}).get("name")),
-        "srbm_action_joints": json.dumps(list(MOTOR_NAMES)),
+        "srbm_robot": robot.name,
+        "srbm_action_joints": json.dumps(list(robot.motors)),
         "srbm_env_pd": json.dumps(env.get("pd"), default=str),
         "srbm_policy_hz": json.dumps((env.get("rates") or {}).get("policy_hz"), default=str),
         "srbm_observation_dim": str(int(state["obs_dim"])),
-        "srbm_observation_layout": json.dumps([list(item) for item in OBS_LAYOUT]),
+        "srbm_observation_layout": json.dumps([list(item) for item in ObservationManager(
+            (env.get("observation") or {}).get("terms"), robot).layout]),
     }
 
 

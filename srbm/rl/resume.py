@@ -30,7 +30,7 @@ def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
             tree = tree[part]
         return tree
 
-    saved = _with_env_defaults(saved)
+    saved, current = _with_env_defaults(saved), _with_declared_defaults(current)
     out = []
     for key in keys:
         a, b = get(saved, key), get(current, key)
@@ -55,7 +55,28 @@ def _with_env_defaults(saved: dict[str, Any]) -> dict[str, Any]:
             return {**defaults, **{k: fill(defaults.get(k), v) for k, v in given.items()}}
         return given
 
-    return {**saved, "env": fill(dataclasses.asdict(EnvConfig()), env)}
+    return _with_declared_defaults({**saved, "env": fill(dataclasses.asdict(EnvConfig()), env)})
+
+
+def _with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` with what the environment takes when a setting is absent written out: the
+    default robot's description for ``env.robot`` None, the paper's observation for empty
+    ``env.observation.terms`` (checkpoints from before robots and observations were declared,
+    or a config composed without them: what such a run used)."""
+    env = config.get("env")
+    if not isinstance(env, dict):
+        return config
+    env = dict(env)
+    if env.get("robot") is None:
+        from srbm.robot_model import default_robot_model
+
+        env["robot"] = default_robot_model().to_plain()
+    observation = env.get("observation")
+    if isinstance(observation, dict) and not observation.get("terms"):
+        from srbm.env.observations import PAPER_LAYOUT, declared_terms
+
+        env["observation"] = {**observation, "terms": declared_terms(PAPER_LAYOUT)}
+    return {**config, "env": env}
 
 
 def _load_with_networks(path: str | Path, model_config: dict[str, Any], prefix: str = "") -> tuple[Path, dict[str, Any]]:

@@ -1,16 +1,17 @@
-"""The full-body step of `task=solve` and `task=library`: retarget a solved trajectory to
-Cassie (``srbm.fullbody``) and judge it (the ``kinematics`` block of a summary).
+"""The full-body step of `task=solve` and `task=library`: retarget a solved trajectory to the
+full-body robot (``srbm.fullbody``) and judge it (the ``kinematics`` block of a summary).
 
-``cfg.fullbody.enabled=false`` skips it (no qpos, no verdict). The Cassie model comes from
-``robot.mjcf`` / ``$SRBM_CASSIE_MJCF`` / Menagerie (:func:`srbm.cassie_model.load_cassie_model`).
+``cfg.fullbody.enabled=false`` skips it (no qpos, no verdict). The robot's parts are named by
+``robot.model``, its model file comes from ``robot.mjcf`` / the robot's environment variable /
+``../shared`` / Menagerie (:func:`srbm.robot_model.load_model`).
 """
 
 from __future__ import annotations
 
 from omegaconf import DictConfig
 
-from srbm.cassie_model import CassieModelNotFound
 from srbm.errors import ConfigError
+from srbm.robot_model import RobotModelNotFound, robot_model_of
 from srbm.trajectory import Trajectory
 
 
@@ -18,7 +19,7 @@ class FullBodyStep:
     """One model and one warm IK problem, reused across the entries of a library."""
 
     def __init__(self, cfg: DictConfig) -> None:
-        from srbm.cassie_model import load_cassie_model
+        from srbm.robot_model import load_model
         from srbm.fullbody import Retargeter, fullbody_config
 
         try:
@@ -26,12 +27,13 @@ class FullBodyStep:
         except ValueError as exc:
             raise ConfigError(f"fullbody: {exc}") from None
         self.enabled = self.settings.enabled
-        self.model = load_cassie_model(cfg.robot.get("mjcf")) if self.enabled else None
+        self.robot = robot_model_of(cfg.robot) if self.enabled else None
+        self.model = load_model(cfg.robot.get("mjcf"), self.robot) if self.enabled else None
         try:
-            self.retargeter = Retargeter(self.model, self.settings.retarget) if self.enabled else None
-        except (KeyError, ValueError, RuntimeError) as exc:  # a model that loads but is not Cassie
-            raise CassieModelNotFound(f"the robot model is not a Cassie the retargeting knows: "
-                                      f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+            self.retargeter = Retargeter(self.model, self.settings.retarget, robot=self.robot) if self.enabled else None
+        except (KeyError, ValueError, RuntimeError) as exc:  # a model that loads but lacks the named parts
+            raise RobotModelNotFound(f"the model is not the {self.robot.name} that robot.model describes: "
+                                     f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
         self.last_qpos = None
 
     def apply(self, tr: Trajectory) -> tuple[Trajectory, dict | None]:
@@ -43,7 +45,7 @@ class FullBodyStep:
         motion = self.retargeter.run(tr, initial_qpos=None if self.last_qpos is None else self.last_qpos)
         self.last_qpos = motion.qpos[0]
         full = motion.attach(tr)
-        return full, kinematics_verdict(motion, full, self.model, self.settings.tolerances)
+        return full, kinematics_verdict(motion, full, self.model, self.settings.tolerances, self.robot)
 
 
 def fullbody_identity(cfg: DictConfig) -> dict | None:

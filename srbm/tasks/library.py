@@ -22,6 +22,7 @@ from srbm import checks
 from srbm.errors import FileProblem
 from srbm.io import atomic_write_json, atomic_write_text, remove_dead_writers_temp_files
 from srbm.library import INDEX, Library, config_hash, entry_problem, read_index
+from srbm.robot_model import RobotModel, default_robot_model
 from srbm.lock import directory_lock
 from srbm.tasks import TASKS, ConfigError
 from srbm.tasks.fullbody import FullBodyStep, fullbody_identity
@@ -69,7 +70,12 @@ def identity(cfg: DictConfig, values) -> dict:
     ident = {"maneuver": OmegaConf.to_container(cfg.maneuver, resolve=True),
              "parameter": cfg.library.parameter, "values": list(values),
              "constraints": OmegaConf.to_container(cfg.constraints, resolve=True),
-             "robot": {k: v for k, v in OmegaConf.to_container(cfg.robot, resolve=True).items() if k != "mjcf"}}
+             "robot": {k: v for k, v in OmegaConf.to_container(cfg.robot, resolve=True).items()
+                       if k not in ("mjcf", "model")}}
+    # the full-body description: only when not the default robot's, so libraries built before still resume
+    model = (OmegaConf.to_container(cfg.robot, resolve=True) or {}).get("model")
+    if model is not None and RobotModel.from_plain(model).to_plain() != default_robot_model().to_plain():
+        ident["robot_model"] = RobotModel.from_plain(model).to_plain()
     # timing (issue 14): only when not the defaults, so libraries built before still resume
     if cfg.library.get("durations") is not None:
         ident["durations"] = OmegaConf.to_container(cfg.library.durations, resolve=True)
@@ -204,7 +210,7 @@ def _build_locked(cfg: DictConfig, out_dir: Path, lib, values, directory: Path, 
     atomic_write_json(out_dir / "summary.json", summary)
     print(f"library {lib.name}: {summary['converged']}/{summary['entries']} converged"
           + (f", failed: {summary['failed_values']}" if summary["failed_values"] else "")
-          + (f", {summary['feasible']} feasible for Cassie" if summary["feasible"] is not None else "")
+          + (f", {summary['feasible']} feasible for {fullbody.robot.name}" if summary["feasible"] is not None else "")
           + (f" (infeasible, not served: {summary['infeasible_values']})" if summary["infeasible_values"] else "")
           + f"; {summary['solved_this_run']} solved this run in {wall:.1f} s "
           f"({summary['iterations_this_run']} iterations); -> {directory}")

@@ -56,7 +56,7 @@ def record_rollout(run: RLRun, provider, out_dir: Path, policy: str = "zero",
 @TASKS.register("rollout")
 def rollout_task(cfg: DictConfig, out_dir: Path) -> dict:
     if cfg.env is None or cfg.reward is None:
-        raise ConfigError("task=rollout needs env and reward configs (env=cassie reward=reference)")
+        raise ConfigError("task=rollout needs env and reward configs (+env=<robot> +reward=reference)")
     run = rl_run(cfg)
     provider = rl_provider(cfg, run)
     lo, hi = provider.speed_range

@@ -95,7 +95,7 @@ def format_summary(summary: dict) -> str:
                 if summary["independent_check_max_violation"] is not None else "")]
     kin = summary.get("kinematics")
     if kin:
-        lines.append(f"  Cassie: {'feasible' if kin['feasible'] else 'NOT feasible: ' + kin['reason']}; CoM within "
+        lines.append(f"  {summary.get('robot') or 'full body'}: {'feasible' if kin['feasible'] else 'NOT feasible: ' + kin['reason']}; CoM within "
                      f"{kin['max_com_error_m'] * 1e3:.2f} mm, stance feet {kin['max_foot_error_m'] * 1e3:.2f} mm, "
                      f"loops {kin['max_loop_error_m'] * 1e3:.3f} mm, joint margin {kin['min_joint_margin_rad']:.3f} rad, "
                      f"motor torque {kin['max_torque_ratio']:.0%} of its limit")
@@ -115,18 +115,19 @@ def solve_task(cfg: DictConfig, out_dir: Path) -> dict:
                                   "build_time_s": problem.build_time, "independent_checks": checks,
                                   "written": ["summary.json"]})
         atomic_write_json(out_dir / "summary.json", summary)
-        if result.status == "Infeasible_Problem_Detected":  # the constraints (Cassie's workspace too) admit nothing
-            raise Infeasible(f"{problem.name}: no trajectory satisfies the constraints, Cassie's workspace terms "
+        if result.status == "Infeasible_Problem_Detected":  # the constraints (the workspace terms too) admit nothing
+            raise Infeasible(f"{problem.name}: no trajectory satisfies the constraints, the robot's workspace terms "
                              f"included (IPOPT: {result.status}); summary in {out_dir}/summary.json")
         raise NotConverged(f"{problem.name}: {reason}; no trajectory written (summary in {out_dir}/summary.json)")
     result.trajectory, kinematics = step.apply(result.trajectory)
     summary = write_outputs(result, cfg, out_dir, checks, robot=step.model if step.enabled else False)
     summary["build_time_s"] = problem.build_time
     summary["kinematics"] = kinematics
+    summary["robot"] = step.robot.name if step.enabled else None
     atomic_write_json(out_dir / "summary.json", summary)
     print(format_summary(summary))
     print(f"  wrote {out_dir}/{{{', '.join(summary['written'])}}}")
     if kinematics is not None and not kinematics["feasible"]:
-        raise Infeasible(f"{problem.name}: Cassie cannot follow it: {kinematics['reason']} "
+        raise Infeasible(f"{problem.name}: {step.robot.name} cannot follow it: {kinematics['reason']} "
                          f"(files written to {out_dir})")
     return summary

@@ -1,6 +1,6 @@
 """A MuJoCo robot (Cassie) in Rerun (rerun-sdk 0.41): its meshes once, its body poses per frame.
 
-Layout of what :meth:`RobotScene.log` writes under ``<root>`` (e.g. ``maneuver/world/cassie``)::
+Layout of what :meth:`RobotScene.log` writes under ``<root>`` (e.g. ``maneuver/world/robot``)::
 
     <root>/<body>              Transform3D: the body's world pose (mj_kinematics)   on the timeline
     <root>/<body>/<mesh>       Transform3D: the geom's pose in its body, + Mesh3D    static
@@ -216,16 +216,16 @@ class RobotScene:
 # ---------------------------------------------------------------------- finding the model
 @functools.lru_cache(maxsize=4)
 def _scene_from_file(path: str) -> RobotScene:
-    from srbm.cassie_model import load_cassie_model
+    from srbm.robot_model import load_model
 
-    return RobotScene(load_cassie_model(path))  # a file that does not load: one-line error
+    return RobotScene(load_model(path))  # a file that does not load: one-line error
 
 
 def robot_scene(robot=None) -> RobotScene:
     """A :class:`RobotScene` from a scene, an ``MjModel``, an MJCF path, or (None) the model the
-    rest of the package uses (:func:`srbm.cassie_model.resolve_mjcf`: ``$SRBM_CASSIE_MJCF``,
+    rest of the package uses (:func:`srbm.robot_model.resolve_mjcf`: ``$SRBM_CASSIE_MJCF``,
     else MuJoCo Menagerie). Scenes of files are cached."""
-    from srbm.cassie_model import load_cassie_model, resolve_mjcf
+    from srbm.robot_model import load_model, resolve_mjcf
 
     if isinstance(robot, RobotScene):
         return robot
@@ -234,16 +234,16 @@ def robot_scene(robot=None) -> RobotScene:
     path = resolve_mjcf(robot)
     if path is not None:
         return _scene_from_file(str(Path(path).resolve()))
-    return RobotScene(load_cassie_model(None))
+    return RobotScene(load_model(None))
 
 
 def robot_scene_or_none(robot=None) -> RobotScene | None:
     """:func:`robot_scene`, or None (with one line on stderr) when no model can be found:
     a recording then shows the SRBM without the robot rather than failing."""
-    from srbm.cassie_model import CassieModelNotFound
+    from srbm.robot_model import RobotModelNotFound
 
     try:
         return robot_scene(robot)
-    except (CassieModelNotFound, ValueError, OSError) as exc:
+    except (RobotModelNotFound, ValueError, OSError) as exc:
         print(f"srbm: the recording shows no robot: {exc}", file=sys.stderr)
         return None

@@ -5,7 +5,7 @@ Layout of what :func:`log_rollout` writes under ``<entity>``::
 
     <entity>                          view coordinates (z up)                      static
     <entity>/ground                   a plate under the robot and the reference    static
-    <entity>/robot/world/cassie/...   the simulated robot from its qpos: meshes once, body poses
+    <entity>/robot/world/robot/...    the simulated robot from its qpos: meshes once, body poses
                                       per step (:mod:`srbm.viz.rerun_robot`)
     <entity>/robot/world/com_trace    the robot's CoM path                         static
     <entity>/robot/world/com          the robot's CoM                              on the timeline

@@ -12,7 +12,7 @@ Layout of what :func:`log_trajectory` writes under ``<entity>`` (``"maneuver"`` 
     <entity>/world/srbm/feet        both feet (pale while swinging)             on the timeline
     <entity>/world/srbm/legs        CoM-to-foot lines                           on the timeline
     <entity>/world/srbm/grf         GRF arrows of the feet in contact           on the timeline
-    <entity>/world/cassie/...       the full robot, only when the trajectory carries ``qpos``:
+    <entity>/world/robot/...        the full robot, only when the trajectory carries ``qpos``:
                                     meshes once, body poses on the timeline
                                     (layout in :mod:`srbm.viz.rerun_robot`)
     <entity>/grf/<foot>/<x|y|z>     GRF components [N] at every knot            on the timeline
@@ -21,7 +21,7 @@ Layout of what :func:`log_trajectory` writes under ``<entity>`` (``"maneuver"`` 
     <entity>/phase/events           a text event at the start of every mode
 
 A library (:func:`log_library`) puts each entry under ``<root>/<label>`` as above, except that
-the robots of all entries that carry ``qpos`` share one set of meshes, ``<root>/cassie/<mesh>``,
+the robots of all entries that carry ``qpos`` share one set of meshes, ``<root>/robot/<mesh>``,
 drawn once per entry (``InstancePoses3D``), so that the file holds the meshes once.
 
 Everything on the timeline is sent with ``rec.send_columns`` in one call per entity. The pose,
@@ -64,7 +64,7 @@ ARROW_LENGTH_PER_BODY_WEIGHT = 0.3  # metres of arrow for a force of m*g
 DEFAULT_PLAYBACK_RATE_HZ = 100.0
 LIBRARY_ROOT = "library"
 SRBM_LAYER = "srbm"      # <world>/srbm: box, CoM trace, footsteps, feet, legs, GRF arrows
-ROBOT_LAYER = "cassie"   # <world>/cassie: the full robot's meshes (srbm.viz.rerun_robot)
+ROBOT_LAYER = "robot"    # <world>/robot: the full robot's meshes (srbm.viz.rerun_robot)
 
 
 # ---------------------------------------------------------------------------- small helpers
@@ -278,7 +278,7 @@ def log_trajectory(rec: rr.RecordingStream, traj: Trajectory, entity: str = "man
     ``label`` prefixes the series names; ``ground=False`` leaves out the ground plate.
     ``robot`` draws the full robot when the trajectory carries ``qpos``: a
     :class:`~srbm.viz.rerun_robot.RobotScene`, an ``MjModel`` or an MJCF path; None finds the
-    model as the package does (:func:`srbm.cassie_model.resolve_mjcf`); False draws none.
+    model as the package does (:func:`srbm.robot_model.resolve_mjcf`); False draws none.
     """
     entity = entity.strip("/")
     world = f"{entity}/world"
@@ -360,7 +360,7 @@ def log_library(rec: rr.RecordingStream, trajectories: Sequence[Trajectory],
     """Log several trajectories, each under ``<root>/<label>``, on one shared timeline.
 
     Each entry gets its own colour (``colormap`` in label order). Entries that carry ``qpos``
-    share one robot, ``<root>/cassie`` (``robot`` as in :func:`log_trajectory`), drawn at each
+    share one robot, ``<root>/robot`` (``robot`` as in :func:`log_trajectory`), drawn at each
     entry's pose. Returns the entity paths.
     """
     if len(trajectories) != len(labels):

@@ -1,15 +1,17 @@
-"""The Cassie running environment (paper section V) as a batched TorchRL ``EnvBase``.
+"""The running environment of a biped (paper section V) as a batched TorchRL ``EnvBase``.
 
 One instance simulates ``num_envs`` robots in one process (batch size ``[num_envs]``, one batched
 policy call per step); it also runs inside ``ParallelEnv`` workers and collectors.
 
-Control: 10 actions, clipped to [-1, 1] -> joint set-points ``centre + action_scale * a``
+Control: one action per motor of the robot (``env.robot``; 10 for Cassie), clipped to [-1, 1] -> joint set-points ``centre + action_scale * a``
 around ``env.pd.centre`` (:mod:`srbm.env.actions`: the nominal standing pose, or the reference's
 retargeted joint angles at the end of the step), tracked by a joint PD servo at the simulation rate with the
 motor torque limits, for ``1 / (env.sim.timestep * policy_hz)`` substeps per policy step (50 at
 the paper's 0.5 ms, 25 at the fast 1 ms; ``env.sim`` also sets MuJoCo's solver and iterations).
 
-Observation (``"observation"``, 44 float32; :data:`OBS_LAYOUT`)::
+Observation (``"observation"``, float32): the declared terms of ``env.observation.terms``
+(:mod:`srbm.env.observations`; :attr:`LocomotionEnv.obs_slices`); the paper's layout,
+``conf/env/observation/paper.yaml``, is for Cassie 44 numbers::
 
     [0:4]   pelvis orientation, quaternion w x y z (world frame, w >= 0)
     [4:7]   pelvis angular velocity, pelvis frame (rad/s)
@@ -42,7 +44,7 @@ speed changes mid-episode when an ``interval`` event asks (``speed_step`` in a s
 reference follows it, with the gait phase and the CoM path kept (:mod:`srbm.env.commands`).
 
 Termination (``terminated``, with ``"termination_reason"`` = index in
-:attr:`CassieEnv.termination_reasons`, 0 ``none``): the declared terms of the ``termination``
+:attr:`LocomotionEnv.termination_reasons`, 0 ``none``): the declared terms of the ``termination``
 config (:mod:`srbm.env.terminations`; default ``conf/termination/roadrunner.yaml``, whose reason
 names are :data:`TERMINATION_REASONS`). A diverged simulation (also flagged in ``"diverged"``)
 gets reward 0 and its observation is zeroed where not finite.
@@ -68,40 +70,19 @@ from torchrl.envs import EnvBase
 
 from srbm.env.actions import ACTION_CENTRES
 from srbm.env.commands import SpeedCommands
+from srbm.env.observations import ObservationManager
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES
 from srbm.env.terrain import Terrain
 from srbm.env.rewards import RewardManager
-from srbm.env.robot import CassieLayout, build_model
+from srbm.env.robot import RobotLayout, build_model
 from srbm.env.schema import EnvConfig
-from srbm.cassie_model import resolve_mjcf
-from srbm.env.sim import BatchedCassie, StepState, configure_sim
+from srbm.robot_model import RobotModel, resolve_mjcf
+from srbm.env.sim import BatchedRobot, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
 
-OBS_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("pelvis_orientation", 4),
-    ("pelvis_angular_velocity", 3),
-    ("left_foot_position", 3),
-    ("right_foot_position", 3),
-    ("motor_position", 10),
-    ("motor_velocity", 10),
-    ("passive_joint_position", 4),
-    ("passive_joint_velocity", 4),
-    ("commanded_speed", 1),
-    ("clock", 2),
-)
-OBS_SIZE = sum(n for _, n in OBS_LAYOUT)
-ROBOT_STATE_SIZE = 41
 TERMINATION_REASONS = ("none", "diverged", "fallen", "pelvis_low", "tilted", "low_reward")   # the default's
-
-
-def obs_slices() -> dict[str, slice]:
-    out, start = {}, 0
-    for name, n in OBS_LAYOUT:
-        out[name] = slice(start, start + n)
-        start += n
-    return out
 
 
 def as_config(schema, cfg) -> DictConfig:
@@ -111,25 +92,31 @@ def as_config(schema, cfg) -> DictConfig:
         return base
     if dataclasses.is_dataclass(cfg):
         cfg = OmegaConf.structured(cfg)
+    elif isinstance(cfg, DictConfig):
+        # resolved where it was composed: its interpolations (env.robot: the composed robot's
+        # description) point outside the node
+        cfg = OmegaConf.to_container(cfg, resolve=True)
     return OmegaConf.merge(base, cfg)
 
 
-def _per_motor(values, name: str) -> np.ndarray:
+def _per_motor(values, name: str, motors: int) -> np.ndarray:
+    """One value per motor: ``motors`` values, or half as many for the left leg, mirrored."""
     values = np.asarray(list(values), float)
-    if values.shape == (5,):
+    if motors % 2 == 0 and values.shape == (motors // 2,):
         return np.concatenate([values, values])
-    if values.shape == (10,):
+    if values.shape == (motors,):
         return values
-    raise ValueError(f"pd.{name} needs 5 (per leg, mirrored) or 10 values, got {values.shape}")
+    raise ValueError(f"pd.{name} needs {motors // 2} (per leg, mirrored) or {motors} values, got {values.shape}")
 
 
-class CassieEnv(EnvBase):
-    """Batched Cassie running environment; see the module docstring."""
+class LocomotionEnv(EnvBase):
+    """Batched running environment of the robot ``env.robot`` describes; see the module docstring."""
 
     def __init__(self, env_cfg, reward_cfg, randomization_cfg, provider, *, termination_cfg=None, mjcf=None,
                  model=None, num_envs: int = 1, seed: int = 0, device="cpu") -> None:
         super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
         self.cfg = as_config(EnvConfig, env_cfg)
+        self.robot = RobotModel.from_plain(self.cfg.robot)   # None: the default robot's description
         self.provider = provider
         self.num_envs = int(num_envs)
         cfg = self.cfg
@@ -138,11 +125,11 @@ class CassieEnv(EnvBase):
         if terrain is not None:
             if model is not None:
                 raise ValueError("env.terrain builds its own model from robot.mjcf: pass mjcf, not model")
-            path = resolve_mjcf(mjcf)
+            path = resolve_mjcf(mjcf, self.robot)
             if path is None:
-                raise ValueError("env.terrain needs a model file (robot.mjcf or SRBM_CASSIE_MJCF), not Menagerie's")
+                raise ValueError(f"env.terrain needs a model file (robot.mjcf or {self.robot.env_var}), not Menagerie's")
             model = terrain.build(path)
-        model = build_model(mjcf) if model is None else copy.deepcopy(model)
+        model = build_model(mjcf, self.robot) if model is None else copy.deepcopy(model)
         simc = cfg.sim
         substeps = 1.0 / (float(simc.timestep) * float(cfg.rates.policy_hz))
         if abs(substeps - round(substeps)) > 1e-6:
@@ -152,12 +139,13 @@ class CassieEnv(EnvBase):
                       ls_iterations=int(simc.ls_iterations), timestep=float(simc.timestep),
                       tolerance=float(simc.tolerance), integrator=str(simc.integrator))
         self.dt_sim = model.opt.timestep
-        self.layout = CassieLayout.from_model(model)
+        self.layout = RobotLayout.from_model(model, self.robot)
         self.terrain = terrain
-        self.pd_kp = _per_motor(cfg.pd.kp, "kp")
-        self.sim = BatchedCassie(
+        self.num_motors = motors = len(self.layout.motor_actuator)
+        self.pd_kp = _per_motor(cfg.pd.kp, "kp", motors)
+        self.sim = BatchedRobot(
             model, self.layout, self.num_envs, kp=self.pd_kp,
-            kd=_per_motor(cfg.pd.kd, "kd"), substeps=int(round(substeps)),
+            kd=_per_motor(cfg.pd.kd, "kd", motors), substeps=int(round(substeps)),
             foot_point=list(cfg.observation.foot_point),
             max_joint_velocity=float(simc.max_joint_velocity))
         self.sim.terrain = terrain
@@ -166,12 +154,8 @@ class CassieEnv(EnvBase):
             raise ValueError(f"env.action_latency={cfg.action_latency} s must be a whole number of physics steps "
                              f"({self.dt_sim:g} s) below one policy step")
         self.sim.latency_substeps = int(round(latency))
-        slices = obs_slices()
-        unknown = [k for k in cfg.observation.noise if k not in slices]
-        if unknown:
-            raise ValueError(f"env.observation.noise.{unknown[0]}: no such observation block ({', '.join(slices)})")
-        self._obs_noise = [(slices[k], float(std)) for k, std in cfg.observation.noise.items() if float(std) > 0]
-        self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale")
+        self.observations = ObservationManager(cfg.observation.terms, self.robot, cfg.observation.noise)
+        self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale", motors)
         # a synthetic provider (a test double) has no full-body states: actions centre on standing
         centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
         self.action_centre_name = centre
@@ -198,7 +182,7 @@ class CassieEnv(EnvBase):
         self._t0 = np.zeros(n)
         self._time = np.zeros(n)
         self._steps = np.zeros(n, dtype=int)
-        self._prev_action = np.zeros((n, 10))
+        self._prev_action = np.zeros((n, self.num_motors))
         self._inertia = np.zeros((n, 3, 3))   # each robot's SRBM inertia J (its reference's)
         self._refs: list[Any] = [None] * n
         self._ref_cache: OrderedDict[float, Any] = OrderedDict()
@@ -215,6 +199,7 @@ class CassieEnv(EnvBase):
             self._reset_robot(i)
         # evaluate every term once on a start state: a bad term parameter fails here
         probe = self._state(self._prev_action, self._prev_action)
+        self.observations.check(self, probe)
         probe.diverged, probe.reward, probe.steps = np.zeros(n, bool), np.ones(n), self._steps.copy()
         self.terminations.compute(probe)
 
@@ -230,13 +215,14 @@ class CassieEnv(EnvBase):
         terms = Composite({name: Unbounded(shape=(n, 1), dtype=torch.float32, device=self.device)
                            for name in self.rewards.names}, shape=shape, device=self.device)
         self.observation_spec = Composite(
-            observation=Unbounded(shape=(n, OBS_SIZE), dtype=torch.float32, device=self.device),
+            observation=Unbounded(shape=(n, self.observations.size), dtype=torch.float32, device=self.device),
             reward_terms=terms,
             diverged=Categorical(2, shape=(n, 1), dtype=torch.bool, device=self.device),
             termination_reason=Categorical(len(self.termination_reasons), shape=(n, 1), dtype=torch.int64,
                                            device=self.device),
             shape=shape, device=self.device)
-        self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, 10), dtype=torch.float32, device=self.device)
+        self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, self.num_motors), dtype=torch.float32,
+                                   device=self.device)
         self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32, device=self.device)
         self.done_spec = Composite(
             done=Categorical(2, shape=(n, 1), dtype=torch.bool, device=self.device),
@@ -392,7 +378,7 @@ class CassieEnv(EnvBase):
     def step_arrays(self, action: np.ndarray) -> dict[str, Any]:
         """One policy step of every robot for ``action`` (N, 10), its outputs as NumPy arrays
         (what ``_step`` puts in its tensordict; the lean collector calls this)."""
-        action = np.asarray(action, np.float64).reshape(self.num_envs, 10)
+        action = np.asarray(action, np.float64).reshape(self.num_envs, self.num_motors)
         action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
         if self._has_interval_events:
             for i in range(self.num_envs):
@@ -439,21 +425,12 @@ class CassieEnv(EnvBase):
         return state
 
     def _observe(self, state: StepState) -> np.ndarray:
-        lay = self.layout
-        n = self.num_envs
-        rel = state.foot_pos - state.pelvis_pos[:, None, :]
-        rel_body = np.einsum("nji,nfj->nfi", state.pelvis_rot, rel)
-        phase = state.ref["phase"]
-        obs = np.concatenate([
-            state.pelvis_quat, state.pelvis_angvel, rel_body.reshape(n, 6),
-            state.qpos[:, lay.motor_qpos], state.qvel[:, lay.motor_dof],
-            state.qpos[:, lay.passive_qpos], state.qvel[:, lay.passive_dof],
-            state.speed[:, None], np.sin(2 * np.pi * phase)[:, None], np.cos(2 * np.pi * phase)[:, None],
-        ], axis=1)
-        for block, std in self._obs_noise:      # sensor noise, from each robot's generator
-            width = block.stop - block.start
-            obs[:, block] += std * np.stack([rng.standard_normal(width) for rng in self._rngs])
-        return np.where(np.isfinite(obs), obs, 0.0).astype(np.float32)
+        return self.observations.compute(self, state, self._rngs)
+
+    @property
+    def obs_slices(self) -> dict[str, slice]:
+        """Each observation block's place (``env.observation.terms``, in order)."""
+        return self.observations.slices
 
     def _termination(self, state: StepState, diverged: np.ndarray, reward: np.ndarray | None = None) -> np.ndarray:
         """Reason codes (N,): the first declared termination term that fires (0: none)."""

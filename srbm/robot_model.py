@@ -1,0 +1,221 @@
+"""The robot description: the one place that knows a robot's parts, and where its model comes from.
+
+``conf/robot/<name>.yaml`` carries, beside the SRBM numbers, a ``model`` block (the schema:
+:class:`RobotModel`): the MuJoCo model's sources, the base body, the motors in action order, the
+passive and spring joints, the feet and the standing pose. Every module below the config edge
+(``srbm.env``, ``srbm.fullbody``, ``srbm.viz``, ``srbm.rl``) reads part names from a
+:class:`RobotModel` and names none itself.
+
+Resolution order for the model file: an explicit path (config ``robot.mjcf``), else the
+robot's environment variable (``model.env_var``, e.g. ``SRBM_CASSIE_MJCF``), else
+``model.shared`` in the ``shared/`` folder beside the checkout (the project's development
+layout), else MuJoCo Menagerie's ``model.menagerie`` through the ``mujoco-menagerie`` package
+(downloads on first use on a connected machine). A model is never shipped with this repository.
+
+``python -m srbm.robot_model [ROBOT] [PATH]`` prints the SRBM numbers (mass, inertia about the
+CoM in the base frame, CoM height) that ``conf/robot/<ROBOT>.yaml`` uses.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from srbm.errors import ConfigError, FileProblem
+
+DEFAULT_ROBOT = "cassie"           # conf/config.yaml's robot default: what a bare env or test gets
+CONF_ROBOT_DIR = Path(__file__).resolve().parent.parent / "conf" / "robot"
+SHARED_DIR = Path(__file__).resolve().parents[2] / "shared"   # the development layout: shared/ beside the checkout
+
+
+class RobotModelNotFound(FileProblem, RuntimeError):
+    """No usable model file for the robot (one line naming where it was looked for)."""
+
+
+@dataclass
+class RobotModel:
+    """A robot's full-body description (``robot.model`` in ``conf/robot/<name>.yaml``).
+
+    Lists of two are (left, right). Motors are joint names, each driven by exactly one joint
+    actuator, in the order of the policy's actions."""
+
+    name: str = "robot"
+    env_var: Optional[str] = None              # environment variable with the model's path
+    shared: Optional[str] = None               # the model's path inside ../shared/
+    menagerie: Optional[str] = None            # MuJoCo Menagerie's name for it
+    base_body: str = "pelvis"                  # the floating base: the SRBM body frame
+    motors: list[str] = field(default_factory=list)
+    passive_joints: list[str] = field(default_factory=list)    # unactuated joints the policy observes
+    spring_joints: list[str] = field(default_factory=list)     # joints the retargeting holds at their springs' rest
+    foot_bodies: list[str] = field(default_factory=list)       # (left, right)
+    foot_sites: list[str] = field(default_factory=list)        # (left, right): the SRBM's point feet
+    standing_qpos: Optional[list[float]] = None                # a standing pose (None: the model's qpos0)
+
+    @classmethod
+    def from_plain(cls, data: Mapping[str, Any] | "RobotModel" | None) -> "RobotModel":
+        if isinstance(data, RobotModel):
+            return data
+        if data is None:
+            return default_robot_model()
+        if hasattr(data, "_metadata"):          # a DictConfig
+            from omegaconf import OmegaConf
+            data = OmegaConf.to_container(data, resolve=True)
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"robot.model must be a mapping of settings, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"robot.model.{unknown[0]}: no such setting ({', '.join(sorted(known))})")
+        out = cls(**{k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in dict(data).items()})
+        out.check()
+        return out
+
+    def check(self) -> None:
+        for key in ("foot_bodies", "foot_sites"):
+            if len(getattr(self, key)) != 2:
+                raise ConfigError(f"robot.model.{key} needs two names (left, right), got {getattr(self, key)}")
+        if not self.motors:
+            raise ConfigError("robot.model.motors is empty: name the actuated joints in action order")
+
+    @property
+    def num_motors(self) -> int:
+        return len(self.motors)
+
+    def to_plain(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def robot_yaml(name: str) -> Path:
+    return CONF_ROBOT_DIR / f"{name}.yaml"
+
+
+def default_robot_model(name: str = DEFAULT_ROBOT) -> RobotModel:
+    """The ``model`` block of ``conf/robot/<name>.yaml``, read directly (no Hydra composition): for
+    code given no robot config, e.g. a policy saved before robots were declared."""
+    return RobotModel.from_plain(_model_block(name))
+
+
+@functools.lru_cache(maxsize=8)
+def _model_block(name: str) -> dict[str, Any]:
+    from omegaconf import OmegaConf
+
+    path = robot_yaml(name)
+    if not path.is_file():
+        known = sorted(p.stem for p in CONF_ROBOT_DIR.glob("*.yaml"))
+        raise ConfigError(f"no robot named {name!r} (conf/robot/: {', '.join(known)})")
+    block = OmegaConf.load(path).get("model")
+    if block is None:
+        raise ConfigError(f"{path} has no model block: the robot has no full-body description")
+    return OmegaConf.to_container(block, resolve=True)
+
+
+def robot_model_of(robot_cfg: Mapping[str, Any] | None) -> RobotModel:
+    """The description inside a composed (or saved) ``robot`` config; the default robot's when
+    the config has none (configs saved before the description existed)."""
+    block = (robot_cfg or {}).get("model") if robot_cfg is not None else None
+    return RobotModel.from_plain(block)
+
+
+def resolve_mjcf(path: str | os.PathLike | None = None, robot: RobotModel | None = None) -> Path | None:
+    """The model file to load: ``robot.mjcf``, else ``$<env_var>``, else ``shared/<shared>`` beside
+    the checkout; None when only Menagerie can provide it (``robot`` None: the default robot)."""
+    robot = RobotModel.from_plain(robot)
+    for candidate, origin in ((path, "robot.mjcf"), (os.environ.get(robot.env_var) if robot.env_var else None,
+                                                     robot.env_var)):
+        if candidate:
+            resolved = Path(candidate).expanduser()
+            if not resolved.is_file():
+                raise RobotModelNotFound(f"{origin} points at {resolved}, which is not a file")
+            return resolved.resolve()
+    if robot.shared and (SHARED_DIR / robot.shared).is_file():
+        return SHARED_DIR / robot.shared
+    return None
+
+
+def load_model(path: str | os.PathLike | None = None, robot: RobotModel | None = None):
+    """A compiled ``mujoco.MjModel`` of the robot (see the module docstring for the source;
+    ``robot`` None: the default robot)."""
+    import mujoco
+
+    robot = RobotModel.from_plain(robot)
+
+    mjcf = resolve_mjcf(path, robot)
+    if mjcf is not None:
+        try:
+            return mujoco.MjModel.from_xml_path(str(mjcf))
+        except ValueError as exc:  # MuJoCo's compiler error: the file is not a usable model
+            raise RobotModelNotFound(f"{mjcf} does not load as a MuJoCo model: {str(exc).splitlines()[0]}") from None
+    where = f"set robot.mjcf=PATH or {robot.env_var}=PATH" if robot.env_var else "set robot.mjcf=PATH"
+    if not robot.menagerie:
+        raise RobotModelNotFound(f"No {robot.name} model: {where}")
+    try:
+        import mujoco_menagerie as mm  # optional dependency: pip install srbm[menagerie]
+    except ImportError as exc:
+        raise RobotModelNotFound(
+            f"No {robot.name} model: {where}, or `pip install mujoco-menagerie` to fetch MuJoCo "
+            f"Menagerie's {robot.menagerie}") from exc
+    entry = mm.get(robot.menagerie)
+    return entry.model(entry.default_scene)
+
+
+def standing_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
+    """The robot's standing pose where it fits the model's layout, else the model's qpos0
+    (``robot`` None: the default robot's description)."""
+    robot = RobotModel.from_plain(robot)
+    if robot.standing_qpos is not None and model.nq == len(robot.standing_qpos):
+        return np.array(robot.standing_qpos, dtype=float)
+    return model.qpos0.copy()
+
+
+def composite_rigid_body(model, qpos: np.ndarray | None = None,
+                         robot: RobotModel | None = None) -> dict[str, np.ndarray | float]:
+    """Mass, CoM and rotational inertia about the CoM of the whole robot in one pose (``qpos``
+    None: standing; ``robot`` None: the default robot's description).
+
+    The inertia is expressed in the base body's frame (the SRBM body frame), summing each body's
+    inertia rotated into that frame plus the parallel-axis term of its offset from the CoM.
+    """
+    import mujoco
+
+    robot = RobotModel.from_plain(robot)
+    data = mujoco.MjData(model)
+    data.qpos[:] = standing_qpos(model, robot) if qpos is None else qpos
+    mujoco.mj_forward(model, data)
+    masses = model.body_mass.copy()
+    masses[0] = 0.0  # the world body
+    total = float(masses.sum())
+    com = (masses[:, None] * data.xipos).sum(axis=0) / total
+    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.base_body)
+    r_base = data.xmat[base].reshape(3, 3) if base >= 0 else np.eye(3)
+    inertia_world = np.zeros((3, 3))
+    for b in range(1, model.nbody):
+        r_body = data.ximat[b].reshape(3, 3)
+        local = np.diag(model.body_inertia[b])
+        d = data.xipos[b] - com
+        inertia_world += r_body @ local @ r_body.T + masses[b] * (d @ d * np.eye(3) - np.outer(d, d))
+    inertia_body = r_base.T @ inertia_world @ r_base
+    return {"mass": total, "com": com, "inertia": 0.5 * (inertia_body + inertia_body.T),
+            "com_height": float(com[2])}
+
+
+def main() -> None:
+    """`python -m srbm.robot_model [ROBOT] [PATH]`: print the numbers conf/robot/<ROBOT>.yaml uses."""
+    import sys
+
+    robot = default_robot_model(sys.argv[1] if len(sys.argv) > 1 else DEFAULT_ROBOT)
+    model = load_model(sys.argv[2] if len(sys.argv) > 2 else None, robot)
+    body = composite_rigid_body(model, robot=robot)
+    np.set_printoptions(precision=4, suppress=True)
+    print(f"mass: {body['mass']:.3f}  # kg")
+    print(f"inertia (kg m^2, about the CoM, {robot.base_body} frame):")
+    print(body["inertia"])
+    print(f"com_height: {body['com'][2]:.4f}  # m, standing pose")
+
+
+if __name__ == "__main__":
+    main()
