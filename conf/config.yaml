@@ -1,7 +1,6 @@
 # srbm: `python -m srbm maneuver=spin_jump height=1.2` (see README.md).
 defaults:
   - /schema/config@_here_
-  - robot: cassie
   - maneuver: spin_jump
   - constraints:            # paper §IV-C, one term each; drop one with ~constraints=<name>... or edit this list
       - leg_length
@@ -24,6 +23,7 @@ defaults:
   - randomization: paper      # paper | none
   - train: ppo                # PPO / LSTM policy (task=train | eval | compare)
   - robustness: default       # task=robustness: scenarios x speeds (conf/robustness/)
+  - robot: cassie              # last: a robot's file may override the groups above (conf/robot/h1.yaml: constraints, env)
   - _self_
   - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 

@@ -79,7 +79,8 @@ class LibraryConfig:
     start: Optional[float] = None
     stop: Optional[float] = None
     step: Optional[float] = None
-    dir: str = "outputs/libraries/${library.name}"   # fixed, so a re-run resumes
+    # fixed, so a re-run resumes; another robot than the default gets its own (run_speeds-h1)
+    dir: str = "outputs/libraries/${library.name}${robot_tag:${oc.select:robot.model.name,null}}"
     warm_start: bool = True
     retry_cold: bool = True
     overwrite: bool = False             # true: delete the old library (entries, plots, recording) and rebuild
@@ -98,7 +99,7 @@ class SequenceConfig:
 @dataclass
 class ReferenceConfig:
     library: Optional[str] = "run_speeds"                 # conf/library/<name>, built if missing
-    dir: str = "outputs/libraries/${reference.library}"   # where it is stored
+    dir: str = "outputs/libraries/${reference.library}${robot_tag:${oc.select:robot.model.name,null}}"   # where it is stored
 
 
 @dataclass
@@ -215,7 +216,32 @@ def register_configs() -> None:
         OmegaConf.register_new_resolver("uid", process_id)
     if not OmegaConf.has_resolver("run_label"):
         OmegaConf.register_new_resolver("run_label", run_label)
+    if not OmegaConf.has_resolver("default_robot"):
+        OmegaConf.register_new_resolver("default_robot", default_robot_value)
+    if not OmegaConf.has_resolver("robot_tag"):
+        OmegaConf.register_new_resolver("robot_tag", robot_tag)
     _registered = True
+
+
+def default_robot_value(path: str) -> Any:
+    """``${default_robot:fall_bodies}``: a setting of the default robot's description, for term
+    configs composed without a robot (``${oc.select:robot.model.<path>,${default_robot:<path>}}``)."""
+    from srbm.robot_model import default_robot_model
+
+    value: Any = default_robot_model().to_plain()
+    for part in str(path).split("."):
+        if not isinstance(value, dict) or part not in value:
+            raise ConfigError(f"the default robot's description has no {path!r}")
+        value = value[part]
+    return value
+
+
+def robot_tag(name) -> str:
+    """``""`` for the default robot (or none), ``"-<name>"`` for another: what a library
+    directory's name carries, so that two robots' libraries never share one."""
+    from srbm.robot_model import DEFAULT_ROBOT
+
+    return "" if name in (None, DEFAULT_ROBOT) else f"-{name}"
 
 
 def _register_side_schemas(cs: ConfigStore) -> None:

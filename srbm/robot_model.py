@@ -51,10 +51,24 @@ class RobotModel:
     base_body: str = "pelvis"                  # the floating base: the SRBM body frame
     motors: list[str] = field(default_factory=list)
     passive_joints: list[str] = field(default_factory=list)    # unactuated joints the policy observes
+    # actuated joints the policy does not command (arms, torso): held at the standing pose by a
+    # joint PD servo of these gains (N m / rad, N m s / rad), within their actuators' limits
+    held_joints: list[str] = field(default_factory=list)
+    held_kp: float = 0.0
+    held_kd: float = 0.0
     spring_joints: list[str] = field(default_factory=list)     # joints the retargeting holds at their springs' rest
     foot_bodies: list[str] = field(default_factory=list)       # (left, right)
+    # bodies whose touching the floor is a fall (termination terms' fall_contact)
+    fall_bodies: list[str] = field(default_factory=list)
+    # named joint sets the reward terms refer to (e.g. hip_roll: the two hip-roll joints)
+    joint_groups: dict[str, list[str]] = field(default_factory=dict)
     foot_sites: list[str] = field(default_factory=list)        # (left, right): the SRBM's point feet
-    standing_qpos: Optional[list[float]] = None                # a standing pose (None: the model's qpos0)
+    # sites added to the model when it is loaded, name -> {body, pos}: feet for a model without
+    # foot sites (the file itself is never edited)
+    sites: dict[str, Any] = field(default_factory=dict)
+    standing_qpos: Optional[list[float]] = None                # a standing pose
+    standing_key: Optional[str] = None                         # ... or the model's keyframe of that name
+    # (neither: the model's qpos0)
 
     @classmethod
     def from_plain(cls, data: Mapping[str, Any] | "RobotModel" | None) -> "RobotModel":
@@ -76,6 +90,9 @@ class RobotModel:
         return out
 
     def check(self) -> None:
+        for name, site in self.sites.items():
+            if not isinstance(site, Mapping) or "body" not in site or len(site.get("pos", [])) != 3:
+                raise ConfigError(f"robot.model.sites.{name} needs a body and a pos of 3 numbers, got {site}")
         for key in ("foot_bodies", "foot_sites"):
             if len(getattr(self, key)) != 2:
                 raise ConfigError(f"robot.model.{key} needs two names (left, right), got {getattr(self, key)}")
@@ -146,6 +163,8 @@ def load_model(path: str | os.PathLike | None = None, robot: RobotModel | None =
 
     mjcf = resolve_mjcf(path, robot)
     if mjcf is not None:
+        if robot.sites:
+            return load_spec(mjcf, robot).compile()
         try:
             return mujoco.MjModel.from_xml_path(str(mjcf))
         except ValueError as exc:  # MuJoCo's compiler error: the file is not a usable model
@@ -163,12 +182,38 @@ def load_model(path: str | os.PathLike | None = None, robot: RobotModel | None =
     return entry.model(entry.default_scene)
 
 
+def load_spec(mjcf: str | os.PathLike, robot: RobotModel | None = None):
+    """The model file as an ``MjSpec`` with the description's added sites (for edits before
+    compiling: a floor, a height field)."""
+    import mujoco
+
+    robot = RobotModel.from_plain(robot)
+    try:
+        spec = mujoco.MjSpec.from_file(str(mjcf))
+    except ValueError as exc:
+        raise RobotModelNotFound(f"{mjcf} does not load as a MuJoCo model: {str(exc).splitlines()[0]}") from None
+    for name, site in robot.sites.items():
+        body = spec.body(str(site["body"]))
+        if body is None:
+            raise RobotModelNotFound(f"robot.model.sites.{name}: {mjcf} has no body {site['body']!r}")
+        body.add_site(name=str(name), pos=[float(v) for v in site["pos"]])
+    return spec
+
+
 def standing_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
     """The robot's standing pose where it fits the model's layout, else the model's qpos0
     (``robot`` None: the default robot's description)."""
     robot = RobotModel.from_plain(robot)
     if robot.standing_qpos is not None and model.nq == len(robot.standing_qpos):
         return np.array(robot.standing_qpos, dtype=float)
+    if robot.standing_key is not None:
+        import mujoco
+
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, robot.standing_key)
+        if key < 0:
+            raise RobotModelNotFound(f"robot.model.standing_key: the {robot.name} model has no keyframe "
+                                     f"{robot.standing_key!r}")
+        return model.key_qpos[key].copy()
     return model.qpos0.copy()
 
 
@@ -178,7 +223,8 @@ def composite_rigid_body(model, qpos: np.ndarray | None = None,
     None: standing; ``robot`` None: the default robot's description).
 
     The inertia is expressed in the base body's frame (the SRBM body frame), summing each body's
-    inertia rotated into that frame plus the parallel-axis term of its offset from the CoM.
+    inertia rotated into that frame plus the parallel-axis term of its offset from the CoM, over
+    the base body's subtree (the robot: not other bodies of the world, e.g. a parked dummy).
     """
     import mujoco
 
@@ -186,14 +232,14 @@ def composite_rigid_body(model, qpos: np.ndarray | None = None,
     data = mujoco.MjData(model)
     data.qpos[:] = standing_qpos(model, robot) if qpos is None else qpos
     mujoco.mj_forward(model, data)
-    masses = model.body_mass.copy()
-    masses[0] = 0.0  # the world body
+    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.base_body)
+    in_robot = _subtree(model, base) if base >= 0 else np.arange(model.nbody) > 0
+    masses = np.where(in_robot, model.body_mass, 0.0)
     total = float(masses.sum())
     com = (masses[:, None] * data.xipos).sum(axis=0) / total
-    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.base_body)
     r_base = data.xmat[base].reshape(3, 3) if base >= 0 else np.eye(3)
     inertia_world = np.zeros((3, 3))
-    for b in range(1, model.nbody):
+    for b in np.flatnonzero(in_robot):
         r_body = data.ximat[b].reshape(3, 3)
         local = np.diag(model.body_inertia[b])
         d = data.xipos[b] - com
@@ -201,6 +247,15 @@ def composite_rigid_body(model, qpos: np.ndarray | None = None,
     inertia_body = r_base.T @ inertia_world @ r_base
     return {"mass": total, "com": com, "inertia": 0.5 * (inertia_body + inertia_body.T),
             "com_height": float(com[2])}
+
+
+def _subtree(model, root: int) -> np.ndarray:
+    """(nbody,) bool: the bodies of ``root``'s subtree (bodies come after their parents)."""
+    inside = np.zeros(model.nbody, bool)
+    inside[root] = True
+    for b in range(root + 1, model.nbody):
+        inside[b] = inside[model.body_parentid[b]]
+    return inside
 
 
 def main() -> None:

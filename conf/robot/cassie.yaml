@@ -35,6 +35,11 @@ model:                    # the full-body description (schema: srbm/robot_model.
   passive_joints: [left-shin, left-tarsus, right-shin, right-tarsus]                  # observed, not actuated
   spring_joints: [left-shin, left-heel-spring, right-shin, right-heel-spring]         # held at rest by the retargeting
   foot_bodies: [left-foot, right-foot]
+  fall_bodies: [cassie-pelvis, left-hip-roll, left-hip-yaw, left-hip-pitch, left-knee, left-shin,      # a fall when
+                right-hip-roll, right-hip-yaw, right-hip-pitch, right-knee, right-shin]             # on the floor
+  joint_groups:                                                                                     # reward terms' joints
+    hip_roll: [left-hip-roll, right-hip-roll]
+    hip_yaw: [left-hip-yaw, right-hip-yaw]
   foot_sites: [left-foot-pt, right-foot-pt]
   # the simulator's standing configuration (osudrl/cassie-mujoco-sim qpos_init) for the 35-qpos
   # model: pelvis slide x/y/z + ball quaternion, then 14 joints per leg

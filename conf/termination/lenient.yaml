@@ -11,7 +11,6 @@ terms:
   fallen:
     func: fall_contact
     params:
-      bodies: [cassie-pelvis, left-hip-roll, left-hip-yaw, left-hip-pitch, left-knee, left-shin,
-               right-hip-roll, right-hip-yaw, right-hip-pitch, right-knee, right-shin]
+      bodies: '${oc.select:robot.model.fall_bodies,${default_robot:fall_bodies}}'   # the robot's (conf/robot/<name>.yaml)
   pelvis_low: {func: pelvis_height, params: {min_height: 0.4}}
   tilted: {func: tilt, params: {max_angle: 0.8}}

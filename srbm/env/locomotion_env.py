@@ -77,7 +77,7 @@ from srbm.env.terrain import Terrain
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import RobotLayout, build_model
 from srbm.env.schema import EnvConfig
-from srbm.robot_model import RobotModel, resolve_mjcf
+from srbm.robot_model import RobotModel, load_spec, resolve_mjcf
 from srbm.env.sim import BatchedRobot, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
@@ -128,7 +128,7 @@ class LocomotionEnv(EnvBase):
             path = resolve_mjcf(mjcf, self.robot)
             if path is None:
                 raise ValueError(f"env.terrain needs a model file (robot.mjcf or {self.robot.env_var}), not Menagerie's")
-            model = terrain.build(path)
+            model = terrain.build(load_spec(path, self.robot))
         model = build_model(mjcf, self.robot) if model is None else copy.deepcopy(model)
         simc = cfg.sim
         substeps = 1.0 / (float(simc.timestep) * float(cfg.rates.policy_hz))

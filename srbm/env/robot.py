@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from srbm.robot_model import RobotModel, load_model, resolve_mjcf, standing_qpos
+from srbm.robot_model import RobotModel, load_model, load_spec, resolve_mjcf, standing_qpos
 
 FLOOR_GEOM = "floor"
 
@@ -49,7 +49,7 @@ def build_model(mjcf: str | os.PathLike | None = None, robot: RobotModel | None 
     path = resolve_mjcf(mjcf, robot)
     if path is None:
         raise RuntimeError(f"the {robot.name} model has no floor and no file to add one to")
-    return add_floor(mujoco.MjSpec.from_file(str(path)))
+    return add_floor(load_spec(path, robot))
 
 
 def add_floor(spec) -> "mujoco.MjModel":
@@ -73,6 +73,10 @@ class RobotLayout:
     motor_actuator: np.ndarray       # (motors,) actuator ids
     gear: np.ndarray                 # (motors,)
     torque_limit: np.ndarray         # (motors,) joint torque limit = gear * ctrlrange
+    held_qpos: np.ndarray            # (held,) robot.held_joints: actuated, held at the standing pose
+    held_actuator: np.ndarray        # (held,)
+    held_gear: np.ndarray            # (held,)
+    held_limit: np.ndarray           # (held,) joint torque limit = gear * ctrlrange
     passive_qpos: np.ndarray         # (passive,) in robot.passive_joints order
     passive_dof: np.ndarray          # (passive,)
     foot_body: np.ndarray            # (2,) left, right
@@ -113,15 +117,11 @@ class RobotLayout:
         base_dofs = set(lin.tolist()) | set(ang.tolist())
 
         motor_jnt = [_id(model, J, n, robot) for n in robot.motors]
-        actuators = []
-        for j, name in zip(motor_jnt, robot.motors):
-            match = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-                     and model.actuator_trnid[a, 0] == j]
-            if len(match) != 1:
-                raise ValueError(f"expected exactly one actuator on joint {name!r}, found {len(match)}")
-            actuators.append(match[0])
-        actuators = np.array(actuators)
+        actuators = _joint_actuators(model, motor_jnt, robot.motors)
         gear = model.actuator_gear[actuators, 0].copy()
+        held_jnt = [_id(model, J, n, robot) for n in robot.held_joints]
+        held = _joint_actuators(model, held_jnt, robot.held_joints)
+        held_gear = model.actuator_gear[held, 0].copy()
         passive_jnt = [_id(model, J, n, robot) for n in robot.passive_joints]
         feet = np.array([_id(model, mujoco.mjtObj.mjOBJ_BODY, n, robot) for n in robot.foot_bodies])
         colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
@@ -146,6 +146,9 @@ class RobotLayout:
             motor_dof=np.array([model.jnt_dofadr[j] for j in motor_jnt]),
             motor_actuator=actuators, gear=gear,
             torque_limit=gear * np.abs(model.actuator_ctrlrange[actuators]).max(axis=1),
+            held_qpos=np.array([model.jnt_qposadr[j] for j in held_jnt], dtype=int), held_actuator=held,
+            held_gear=held_gear,
+            held_limit=held_gear * np.abs(model.actuator_ctrlrange[held]).max(axis=1) if held.size else np.zeros(0),
             passive_qpos=np.array([model.jnt_qposadr[j] for j in passive_jnt], dtype=int),
             passive_dof=np.array([model.jnt_dofadr[j] for j in passive_jnt], dtype=int),
             foot_body=feet, foot_geoms=foot_geoms, floor_geom=int(floor),
@@ -163,26 +166,46 @@ class RobotLayout:
         return np.array([self.joint_dof[j] for j in joints])
 
 
+def _joint_actuators(model, joints: list[int], names: list[str]) -> np.ndarray:
+    """The one joint actuator on each joint."""
+    out = []
+    for j, name in zip(joints, names):
+        match = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+                 and model.actuator_trnid[a, 0] == j]
+        if len(match) != 1:
+            raise ValueError(f"expected exactly one actuator on joint {name!r}, found {len(match)}")
+        out.append(match[0])
+    return np.array(out, dtype=int)
+
+
 def configure_pd(model, layout: RobotLayout, kp: np.ndarray, kd: np.ndarray) -> None:
-    """Turn the motors into joint-space PD servos with the motors' torque limits (in place)."""
+    """Turn the motors into joint-space PD servos with the motors' torque limits, and the held
+    joints' actuators into servos of the description's gains (in place)."""
     kp = np.asarray(kp, float)
     kd = np.asarray(kd, float)
     n = len(layout.motor_actuator)
     if kp.shape != (n,) or kd.shape != (n,):
         raise ValueError(f"kp and kd need one value per motor ({n})")
     for k, a in enumerate(layout.motor_actuator):
-        g = layout.gear[k]
-        limit = layout.torque_limit[k] / g
-        model.actuator_gaintype[a] = mujoco.mjtGain.mjGAIN_FIXED
-        model.actuator_biastype[a] = mujoco.mjtBias.mjBIAS_AFFINE
-        model.actuator_gainprm[a, :] = 0.0
-        model.actuator_gainprm[a, 0] = kp[k] / g**2
-        model.actuator_biasprm[a, :] = 0.0
-        model.actuator_biasprm[a, 1] = -kp[k] / g**2
-        model.actuator_biasprm[a, 2] = -kd[k] / g**2
-        model.actuator_ctrllimited[a] = 0
-        model.actuator_forcelimited[a] = 1
-        model.actuator_forcerange[a] = [-limit, limit]
+        _servo(model, a, layout.gear[k], layout.torque_limit[k], kp[k], kd[k])
+    robot = layout.robot
+    for k, a in enumerate(layout.held_actuator):
+        _servo(model, a, layout.held_gear[k], layout.held_limit[k], robot.held_kp, robot.held_kd)
+
+
+def _servo(model, a: int, g: float, torque_limit: float, kp: float, kd: float) -> None:
+    """Actuator ``a`` as a position servo on its joint: torque kp (ctrl / g - q) - kd qdot, clipped."""
+    limit = torque_limit / g
+    model.actuator_gaintype[a] = mujoco.mjtGain.mjGAIN_FIXED
+    model.actuator_biastype[a] = mujoco.mjtBias.mjBIAS_AFFINE
+    model.actuator_gainprm[a, :] = 0.0
+    model.actuator_gainprm[a, 0] = kp / g**2
+    model.actuator_biasprm[a, :] = 0.0
+    model.actuator_biasprm[a, 1] = -kp / g**2
+    model.actuator_biasprm[a, 2] = -kd / g**2
+    model.actuator_ctrllimited[a] = 0
+    model.actuator_forcelimited[a] = 1
+    model.actuator_forcerange[a] = [-limit, limit]
 
 
 def nominal_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
@@ -203,7 +226,7 @@ def foot_rest_offset(model, layout: RobotLayout, foot_point: np.ndarray) -> np.n
 
 
 def lowest_point(model, data, geoms) -> float:
-    """Lowest world z over the given geoms (capsules and spheres exactly, others by their
+    """Lowest world z over the given geoms (capsules, spheres and meshes exactly, others by their
     bounding sphere)."""
     low = np.inf
     for g in geoms:
@@ -214,6 +237,11 @@ def lowest_point(model, data, geoms) -> float:
             z = center[2] - abs(axis[2]) * size[1] - size[0]
         elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
             z = center[2] - size[0]
+        elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_dataid[g] >= 0:
+            mesh = model.geom_dataid[g]
+            start = model.mesh_vertadr[mesh]
+            verts = model.mesh_vert[start:start + model.mesh_vertnum[mesh]]
+            z = center[2] + float(np.min(verts @ data.geom_xmat[g].reshape(3, 3)[2]))
         else:
             z = center[2] - model.geom_rbound[g]
         low = min(low, z)

@@ -181,6 +181,7 @@ def register_env_schemas(cs: ConfigStore) -> None:
     """Store the schemas: ``schema/env/locomotion``, ``schema/reward/reward``,
     ``schema/randomization/randomization``."""
     cs.store(group="schema/env", name="locomotion", node=EnvConfig)
+    cs.store(group="schema/env", name="observation", node=ObservationConfig)
     cs.store(group="schema/reward", name="reward", node=RewardConfig)
     cs.store(group="schema/termination", name="termination", node=TerminationConfig)
     cs.store(group="schema/randomization", name="randomization", node=RandomizationConfig)

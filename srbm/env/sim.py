@@ -105,6 +105,8 @@ class BatchedRobot:
         self.max_joint_velocity = float(max_joint_velocity)
         self.nominal_qpos = nominal_qpos(model, layout.robot)
         self.nominal_motor = self.nominal_qpos[layout.motor_qpos].copy()
+        # the held joints' servo inputs: their standing angles, set at every reset
+        self._held_ctrl = self.nominal_qpos[layout.held_qpos] * layout.held_gear
 
         # geom -> foot (0 / 1) or -1; body names for the floor-contact terms
         self._foot_of_geom = np.full(model.ngeom, -1, dtype=int)
@@ -142,11 +144,11 @@ class BatchedRobot:
 
     # ------------------------------------------------------------------ control
     def ctrl_for(self, targets: np.ndarray) -> np.ndarray:
-        """Actuator controls (position-servo inputs) for joint set-points (N, 10)."""
+        """Actuator controls (position-servo inputs) for joint set-points (N, motors)."""
         return targets * self.layout.gear
 
     def step(self, targets: np.ndarray) -> np.ndarray:
-        """Advance every robot by one policy step towards the set-points ``targets`` (N, 10).
+        """Advance every robot by one policy step towards the set-points ``targets`` (N, motors).
 
         Returns a (N,) bool array: True where the simulation diverged.
         """
@@ -184,6 +186,7 @@ class BatchedRobot:
         m, d = self.models[i], self.datas[i]
         mujoco.mj_resetData(m, d)
         d.qpos[:] = self.nominal_qpos
+        d.ctrl[self.layout.held_actuator] = self._held_ctrl
         mujoco.mj_forward(m, d)
         self._warnings[i] = int(d.warning.number.sum())
 
@@ -205,6 +208,7 @@ class BatchedRobot:
             d.ctrl[:] = ctrl
         else:
             d.ctrl[self._act] = ctrl
+            d.ctrl[self.layout.held_actuator] = self._held_ctrl
         mujoco.mj_forward(m, d)
         mujoco.mj_subtreeVel(m, d)
         self._warnings[i] = int(d.warning.number.sum())

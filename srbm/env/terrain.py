@@ -80,12 +80,14 @@ class Terrain:
                              f"[-max_depth, max_height] = [{-self.max_depth:g}, {self.max_height:g}] m")
         return np.clip((h + self.max_depth) / self.span, 0.0, 1.0).reshape(-1)
 
-    def build(self, path) -> mujoco.MjModel:
-        """The model in ``path`` with its floor geom turned into this height field (flat at 0)."""
-        spec = mujoco.MjSpec.from_file(str(path))
+    def build(self, spec) -> mujoco.MjModel:
+        """The model of ``spec`` (an ``MjSpec``, or a model file's path) with its floor geom turned
+        into this height field (flat at 0)."""
+        if not isinstance(spec, mujoco.MjSpec):
+            spec = mujoco.MjSpec.from_file(str(spec))
         floor = spec.geom("floor")
         if floor is None:
-            raise ValueError(f"{path} has no geom named 'floor' to turn into a terrain")
+            raise ValueError("the model has no geom named 'floor' to turn into a terrain")
         spec.add_hfield(name=HFIELD, size=[0.5 * self.length, 0.5 * self.width, self.span, 0.1],
                         nrow=self.nrow, ncol=self.ncol, userdata=[0.0] * (self.nrow * self.ncol))
         floor.type = mujoco.mjtGeom.mjGEOM_HFIELD

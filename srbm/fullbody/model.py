@@ -70,8 +70,16 @@ class Kinematics:
         self.spring_dofs = np.array([m.jnt_dofadr[_id(m, mujoco.mjtObj.mjOBJ_JOINT, j, robot)]
                                      for j in robot.spring_joints], dtype=int)
         # motors: the joint each drives, its gear and its joint-torque limit gear * ctrlrange
-        act = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT]
-        self.motor_names = [m.actuator(a).name for a in act]
+        # (the description's, in its order: a model's other actuators, e.g. arms, are not motors here)
+        act = []
+        for name in robot.motors:
+            joint = _id(m, mujoco.mjtObj.mjOBJ_JOINT, name, robot)
+            match = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+                     and m.actuator_trnid[a, 0] == joint]
+            if len(match) != 1:
+                raise ValueError(f"robot.model.motors: expected one actuator on joint {name!r}, found {len(match)}")
+            act.append(match[0])
+        self.motor_names = list(robot.motors)
         self.motor_dofs = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in act], dtype=int)
         gear = np.array([m.actuator_gear[a, 0] for a in act])
         ctrl = np.array([np.max(np.abs(m.actuator_ctrlrange[a])) for a in act])

@@ -93,12 +93,14 @@ class Retargeter:
                                           orientation_cost=cfg.pelvis_orientation_cost)
         self.foot_tasks = [mink.FrameTask(site, "site", position_cost=cfg.stance_foot_cost,
                                           orientation_cost=cfg.foot_orientation_cost) for site in kin.robot.foot_sites]
-        self.loop_task = _ClosedChainTask(m, cost=cfg.loop_cost)
+        # the closed chains' task, for a model with equality constraints (none: an open-chain robot)
+        self.loop_task = _ClosedChainTask(m, cost=cfg.loop_cost) if m.neq else None
         posture_cost = np.full(m.nv, cfg.posture_cost)
         posture_cost[kin.root_dofs] = 0.0
         posture_cost[kin.spring_dofs] = cfg.spring_posture_cost
         self.posture_task = mink.PostureTask(m, cost=posture_cost)
-        self.tasks = [self.com_task, self.pelvis_task, *self.foot_tasks, self.loop_task, self.posture_task]
+        self.tasks = [self.com_task, self.pelvis_task, *self.foot_tasks,
+                      *([self.loop_task] if self.loop_task is not None else []), self.posture_task]
         self.limits = [mink.ConfigurationLimit(m)]
         self.standing = self._standing_pose()
         self.posture_task.set_target(self.standing)
@@ -117,6 +119,8 @@ class Retargeter:
         conf.update(q)
         posture = mink.PostureTask(self.kin.model, cost=self.posture_task.cost.copy())
         posture.set_target(q)
+        if self.loop_task is None:
+            return conf.q
         for _ in range(self.cfg.first_knot_iterations):
             pos, _ = self.kin.equality_rows(conf.data)
             if np.max(np.abs(pos)) < self.cfg.loop_tol_m:

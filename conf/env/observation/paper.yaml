@@ -4,6 +4,10 @@
 # {func, params, noise, clip} of srbm/env/observations.py; its width comes from the term (the
 # robot's motor and passive-joint counts), so another robot gets its own sizes from the same list.
 # tests/test_observations.py pins this order against the published layout.
+defaults:
+  - /schema/env/observation@_here_
+  - _self_
+
 terms:
   pelvis_orientation: {func: base_orientation}           # base quaternion w x y z, world frame
   pelvis_angular_velocity: {func: base_angular_velocity} # base frame, rad/s
