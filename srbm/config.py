@@ -21,7 +21,7 @@ from omegaconf import MISSING, OmegaConf
 
 from srbm.errors import ConfigError  # noqa: F401  (the config error lives with the configs)
 from srbm.leg_torque import LegTorqueFit
-from srbm.robot_model import RobotModel
+from srbm.robot_model import RobotModel, register_robot_resolvers
 from srbm.to.constraints import CONSTRAINTS
 from srbm.to.maneuvers import SEGMENTS
 from srbm.to.solver_config import SolverConfig  # noqa: F401  (srbm.config.SolverConfig, as before)
@@ -216,32 +216,8 @@ def register_configs() -> None:
         OmegaConf.register_new_resolver("uid", process_id)
     if not OmegaConf.has_resolver("run_label"):
         OmegaConf.register_new_resolver("run_label", run_label)
-    if not OmegaConf.has_resolver("default_robot"):
-        OmegaConf.register_new_resolver("default_robot", default_robot_value)
-    if not OmegaConf.has_resolver("robot_tag"):
-        OmegaConf.register_new_resolver("robot_tag", robot_tag)
+    register_robot_resolvers()   # default_robot, robot_tag (also registered when srbm.robot_model is imported)
     _registered = True
-
-
-def default_robot_value(path: str) -> Any:
-    """``${default_robot:fall_bodies}``: a setting of the default robot's description, for term
-    configs composed without a robot (``${oc.select:robot.model.<path>,${default_robot:<path>}}``)."""
-    from srbm.robot_model import default_robot_model
-
-    value: Any = default_robot_model().to_plain()
-    for part in str(path).split("."):
-        if not isinstance(value, dict) or part not in value:
-            raise ConfigError(f"the default robot's description has no {path!r}")
-        value = value[part]
-    return value
-
-
-def robot_tag(name) -> str:
-    """``""`` for the default robot (or none), ``"-<name>"`` for another: what a library
-    directory's name carries, so that two robots' libraries never share one."""
-    from srbm.robot_model import DEFAULT_ROBOT
-
-    return "" if name in (None, DEFAULT_ROBOT) else f"-{name}"
 
 
 def _register_side_schemas(cs: ConfigStore) -> None:

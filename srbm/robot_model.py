@@ -258,6 +258,36 @@ def _subtree(model, root: int) -> np.ndarray:
     return inside
 
 
+def default_robot_value(path: str) -> Any:
+    """``${default_robot:fall_bodies}``: a setting of the default robot's description, for term
+    configs composed without a robot (``${oc.select:robot.model.<path>,${default_robot:<path>}}``)."""
+    value: Any = default_robot_model().to_plain()
+    for part in str(path).split("."):
+        if not isinstance(value, dict) or part not in value:
+            raise ConfigError(f"the default robot's description has no {path!r}")
+        value = value[part]
+    return value
+
+
+def robot_tag(name) -> str:
+    """``""`` for the default robot (or none), ``"-<name>"`` for another: what a library
+    directory's name carries, so that two robots' libraries never share one."""
+    return "" if name in (None, DEFAULT_ROBOT) else f"-{name}"
+
+
+def register_robot_resolvers() -> None:
+    """The config resolvers above, registered once per process (on this module's import, so
+    that a config unpickled in a worker process resolves too)."""
+    from omegaconf import OmegaConf
+
+    for name, func in (("default_robot", default_robot_value), ("robot_tag", robot_tag)):
+        if not OmegaConf.has_resolver(name):
+            OmegaConf.register_new_resolver(name, func)
+
+
+register_robot_resolvers()
+
+
 def main() -> None:
     """`python -m srbm.robot_model [ROBOT] [PATH]`: print the numbers conf/robot/<ROBOT>.yaml uses."""
     import sys

@@ -283,7 +283,7 @@ def test_reference_terms_are_maximal_at_the_reference(cfg_ref, provider):
     ref = provider.reference(2.0).at(0.15)        # mid left stance, right foot mid swing
     assert ref["contact"].tolist() == [True, False]
     np.testing.assert_allclose(ref["contact_smooth"], [1.0, 0.0])
-    manager = RewardManager(OmegaConf.to_container(cfg_ref.reward))
+    manager = RewardManager(OmegaConf.to_container(cfg_ref.reward, resolve=True))
     assert set(PERTURB) == set(manager.names)
     base = matched_state(ref, env.sim.foot_quat_nominal, env.layout.joint_dof)
     assert env.layout.joint_dof["left-hip-roll"] == 6 and env.layout.joint_dof["right-hip-yaw"] == 20

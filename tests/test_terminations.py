@@ -143,7 +143,7 @@ def test_env_ends_episodes_by_the_declared_terms(cfg, provider):
     codes = env._termination(state, np.zeros(2, bool), np.ones(2))
     assert [env.termination_reasons[c] for c in codes] == ["fallen", "none"]
 
-    strict = OmegaConf.to_container(compose("reference", "none", ["+termination=roadrunner"]).termination)
+    strict = OmegaConf.to_container(compose("reference", "none", ["+termination=roadrunner"]).termination, resolve=True)
     strict["terms"]["low_reward"]["params"]["threshold"] = 1.01
     env = make_env(cfg.env, cfg.reward, cfg.randomization, provider, mjcf=MJCF, num_envs=3, termination_cfg=strict)
     td = env.reset()
