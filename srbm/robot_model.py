@@ -18,6 +18,7 @@ CoM in the base frame, CoM height) that ``conf/robot/<ROBOT>.yaml`` uses.
 
 from __future__ import annotations
 
+import copy
 import functools
 import os
 from dataclasses import dataclass, field, fields
@@ -85,7 +86,8 @@ class RobotModel:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ConfigError(f"robot.model.{unknown[0]}: no such setting ({', '.join(sorted(known))})")
-        out = cls(**{k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in dict(data).items()})
+        plain = copy.deepcopy(dict(data))           # nothing shared with the (cached) source
+        out = cls(**{k: (list(v) if isinstance(v, tuple) else v) for k, v in plain.items()})
         out.check()
         return out
 

@@ -11,7 +11,7 @@ defaults:
   - override /env@_global_.env: h1     # its PD loop (conf/env/h1.yaml)
   - _self_
 
-mjcf: ${oc.env:SRBM_H1_MJCF,null}   # path to h1.xml; null -> ../shared/models/h1/h1.xml
+mjcf: ${oc.env:SRBM_H1_MJCF,null}   # path to h1.xml; null -> ../shared/models/h1/h1.xml (no Menagerie fallback: its H1 names its parts otherwise)
 mass: 51.650              # kg, the pelvis subtree of h1.xml (arms and torso included)
 inertia:                  # kg m^2 about the CoM, pelvis frame, `home` pose (composite)
   - [6.1832, 0.0, 0.5378]
@@ -32,7 +32,6 @@ model:
   name: h1
   env_var: SRBM_H1_MJCF
   shared: models/h1/h1.xml
-  menagerie: unitree_h1
   motors: [left_hip_yaw_joint, left_hip_roll_joint, left_hip_pitch_joint, left_knee_joint, left_ankle_joint,
            right_hip_yaw_joint, right_hip_roll_joint, right_hip_pitch_joint, right_knee_joint, right_ankle_joint]
   foot_bodies: [left_ankle_link, right_ankle_link]
