@@ -202,6 +202,20 @@ def load_spec(mjcf: str | os.PathLike, robot: RobotModel | None = None):
     return spec
 
 
+def joint_actuators(model, joints: list[int], names: list[str]) -> np.ndarray:
+    """The one joint actuator on each of ``joints`` (ids; ``names`` for the error)."""
+    import mujoco
+
+    out = []
+    for j, name in zip(joints, names):
+        match = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+                 and model.actuator_trnid[a, 0] == j]
+        if len(match) != 1:
+            raise ValueError(f"expected exactly one actuator on joint {name!r}, found {len(match)}")
+        out.append(match[0])
+    return np.array(out, dtype=int)
+
+
 def standing_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
     """The robot's standing pose where it fits the model's layout, else the model's qpos0
     (``robot`` None: the default robot's description)."""

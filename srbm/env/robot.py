@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from srbm.robot_model import RobotModel, load_model, load_spec, resolve_mjcf, standing_qpos
+from srbm.robot_model import RobotModel, joint_actuators, load_model, load_spec, resolve_mjcf, standing_qpos
 
 FLOOR_GEOM = "floor"
 
@@ -117,10 +117,10 @@ class RobotLayout:
         base_dofs = set(lin.tolist()) | set(ang.tolist())
 
         motor_jnt = [_id(model, J, n, robot) for n in robot.motors]
-        actuators = _joint_actuators(model, motor_jnt, robot.motors)
+        actuators = joint_actuators(model, motor_jnt, robot.motors)
         gear = model.actuator_gear[actuators, 0].copy()
         held_jnt = [_id(model, J, n, robot) for n in robot.held_joints]
-        held = _joint_actuators(model, held_jnt, robot.held_joints)
+        held = joint_actuators(model, held_jnt, robot.held_joints)
         held_gear = model.actuator_gear[held, 0].copy()
         passive_jnt = [_id(model, J, n, robot) for n in robot.passive_joints]
         feet = np.array([_id(model, mujoco.mjtObj.mjOBJ_BODY, n, robot) for n in robot.foot_bodies])
@@ -164,18 +164,6 @@ class RobotLayout:
         if missing:
             raise KeyError(f"unknown joints {missing}; known: {sorted(self.joint_dof)}")
         return np.array([self.joint_dof[j] for j in joints])
-
-
-def _joint_actuators(model, joints: list[int], names: list[str]) -> np.ndarray:
-    """The one joint actuator on each joint."""
-    out = []
-    for j, name in zip(joints, names):
-        match = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-                 and model.actuator_trnid[a, 0] == j]
-        if len(match) != 1:
-            raise ValueError(f"expected exactly one actuator on joint {name!r}, found {len(match)}")
-        out.append(match[0])
-    return np.array(out, dtype=int)
 
 
 def configure_pd(model, layout: RobotLayout, kp: np.ndarray, kd: np.ndarray) -> None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from srbm.robot_model import RobotModel
+from srbm.robot_model import RobotModel, joint_actuators
 
 EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)   # an int: comparing an array to the enum is ~10x slower
 
@@ -71,14 +71,7 @@ class Kinematics:
                                      for j in robot.spring_joints], dtype=int)
         # motors: the joint each drives, its gear and its joint-torque limit gear * ctrlrange
         # (the description's, in its order: a model's other actuators, e.g. arms, are not motors here)
-        act = []
-        for name in robot.motors:
-            joint = _id(m, mujoco.mjtObj.mjOBJ_JOINT, name, robot)
-            match = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-                     and m.actuator_trnid[a, 0] == joint]
-            if len(match) != 1:
-                raise ValueError(f"robot.model.motors: expected one actuator on joint {name!r}, found {len(match)}")
-            act.append(match[0])
+        act = joint_actuators(m, [_id(m, mujoco.mjtObj.mjOBJ_JOINT, n, robot) for n in robot.motors], robot.motors)
         self.motor_names = list(robot.motors)
         self.motor_dofs = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in act], dtype=int)
         gear = np.array([m.actuator_gear[a, 0] for a in act])
