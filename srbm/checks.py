@@ -142,6 +142,9 @@ ENV: dict[str, Rule] = {
     "init.ground_clearance": non_negative(),
     "command.speed": optional(finite()), "command.speed_range": optional(interval(lo_positive=False)),
     "command.focus_range": optional(interval(lo_positive=False)), "command.focus_fraction": within(0, 1),
+    # null: the robot description's (robot.model.pd)
+    "pd.kp": optional(numbers(non_negative())), "pd.kd": optional(numbers(non_negative())),
+    "pd.action_scale": optional(numbers(positive())),
 }
 
 
@@ -301,6 +304,22 @@ def check_command_range(env: Mapping, library_range: tuple[float, float], librar
         if not (flo - 1e-9 <= focus[0] and focus[1] <= fhi + 1e-9):
             raise ConfigError(f"env.command.focus_range={list(focus)!r} is outside the commanded speeds "
                               f"[{flo:g}, {fhi:g}] (env.command.speed_range, else the {library_name} library's)")
+
+
+def check_eval_speeds(eval_cfg, library_range: tuple[float, float], library_name: str) -> None:
+    """A training run's evaluation speeds (its final evaluation runs them all) must be ones the
+    reference library can serve: checked before the run, not after it."""
+    if int(_field(eval_cfg, "every")) < 0:
+        return
+    lo, hi = library_range
+    bad = [float(s) for s in _field(eval_cfg, "speeds") if not lo - 1e-9 <= float(s) <= hi + 1e-9]
+    if bad:
+        raise ConfigError(f"train.eval.speeds has {bad[0]:g} m/s, outside the {library_name} library's range "
+                          f"[{lo:g}, {hi:g}] m/s: pass train.eval.speeds=[...] within it")
+
+
+def _field(cfg, name: str):
+    return cfg.get(name) if isinstance(cfg, Mapping) else getattr(cfg, name)
 
 
 # train.* (srbm/rl/schema.py TrainConfig); registry names are checked by check_train

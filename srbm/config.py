@@ -31,6 +31,29 @@ ALIASES = ("speed", "height", "angle", "yaw", "steps", "distance")
 
 
 @dataclass
+class RobotLimits:
+    """A robot's own numbers for the beyond-the-paper TO terms (conf/robot/<name>.yaml ``limits:``):
+    the constraint and maneuver YAMLs interpolate them (``${robot.limits.hip}``), so the generic
+    YAMLs hold no robot's measurements. The robot YAML's comments say how each was measured."""
+    leg_length_min: Optional[float] = MISSING     # m, L_min of constraints.leg_length.min (None: off)
+    hip: list[float] = MISSING                     # m, left hip-roll joint from the CoM, body frame (right mirrored)
+    outward_deg: float = MISSING                   # leg_workspace: lateral lean away from the midline
+    inward_deg: float = MISSING                    # leg_workspace: toward the midline
+    forward_slope: float = MISSING                 # leg_workspace: m ahead per m of depth beyond forward_depth
+    forward_depth: float = MISSING                 # leg_workspace: m below the hip
+    hip_roll_max_nm: float = MISSING               # hip_roll_torque.max_nm
+    torque_motors: Optional[list[str]] = MISSING   # motor_torque.motors (left-leg names of the fit; None: all)
+    torque_max_ratio: float = MISSING              # motor_torque.max_ratio
+    stance_yaw_deg: float = MISSING                # stance_yaw.max_deg (the spin jump's term), within the hip-yaw range
+    turn_min_height: Optional[float] = MISSING     # m, the turn's CoM band (Turn.Settings; None: that side off)
+    turn_max_height: Optional[float] = MISSING
+    # how `python -m srbm.fullbody.leg_torque_fit` samples the leg (srbm.fullbody.leg_torque_fit
+    # FitSampling): the region (hip-to-foot length m, fore-aft and sideways angle deg), the grid's
+    # counts, the other foot's poses, and whether each pose starts from its neighbour
+    torque_fit: Optional[dict[str, Any]] = None
+
+
+@dataclass
 class RobotConfig:
     mjcf: Optional[str] = None
     mass: float = MISSING
@@ -47,6 +70,10 @@ class RobotConfig:
     # the legs' fitted moment arms (conf/robot/leg_torque/<robot>.yaml, srbm.leg_torque): the
     # constraint motor_torque reads them; None for a robot without a full-body model
     leg_torque: Optional[LegTorqueFit] = None
+    # the numbers of the beyond-the-paper terms (leg_length.min, leg_workspace, hip_roll_torque,
+    # motor_torque, the turn's CoM band); None for a robot that runs only the paper's terms. Not in
+    # a library's identity as such: the constraints and maneuver blocks it fills are
+    limits: Optional[RobotLimits] = None
     # the full-body description (srbm/robot_model.py): the model's sources and the names of its
     # parts; None for an SRBM-only robot (no retargeting, no environment)
     model: Optional[RobotModel] = None

@@ -57,6 +57,9 @@ class RobotModel:
     held_joints: list[str] = field(default_factory=list)
     held_kp: float = 0.0
     held_kd: float = 0.0
+    # the joint PD loop the policy's actions drive, {kp, kd, action_scale}: one value per motor,
+    # or per leg (the first half of the motors) mirrored; conf/env/<robot>.yaml's env.pd reads it
+    pd: dict[str, Any] = field(default_factory=dict)
     spring_joints: list[str] = field(default_factory=list)     # joints the retargeting holds at their springs' rest
     foot_bodies: list[str] = field(default_factory=list)       # (left, right)
     # bodies whose touching the floor is a fall (termination terms' fall_contact)
@@ -108,9 +111,44 @@ class RobotModel:
     def to_plain(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
+    def part(self, path: str) -> Any:
+        """The description's entry at a dotted ``path`` (``fall_bodies``, ``joint_groups.hip_roll``),
+        copied; a ConfigError naming what there is when there is no such entry."""
+        value: Any = self.to_plain()
+        walked = []
+        for key in path.split("."):
+            if not isinstance(value, Mapping) or key not in value:
+                have = ", ".join(sorted(value)) if isinstance(value, Mapping) else type(value).__name__
+                raise ConfigError(f"robot.{'.'.join([*walked, key])}: the {self.name} description has no such "
+                                  f"part (robot.model{'.' if walked else ''}{'.'.join(walked)}: {have})")
+            value = value[key]
+            walked.append(key)
+        return copy.deepcopy(value)
+
 
 def robot_yaml(name: str) -> Path:
     return CONF_ROBOT_DIR / f"{name}.yaml"
+
+
+def known_robots() -> list[str]:
+    """The robots with a description: ``conf/robot/<name>.yaml`` files with a ``model`` block."""
+    from omegaconf import OmegaConf
+
+    return sorted(p.stem for p in CONF_ROBOT_DIR.glob("*.yaml") if OmegaConf.load(p).get("model") is not None)
+
+
+def env_robot_model(robot: Mapping[str, Any] | "RobotModel" | None, env_name: str | None) -> "RobotModel":
+    """The description an env runs: ``env.robot``, or, when that is None (an env config written
+    by hand), the robot ``env.name`` names (conf/env/h1.yaml: ``name: h1``) or else the default
+    robot. An ``env.name`` that names another robot than ``env.robot`` is a ConfigError."""
+    named = env_name if env_name and robot_yaml(str(env_name)).is_file() else None
+    if robot is None:
+        return default_robot_model(named or DEFAULT_ROBOT)
+    out = RobotModel.from_plain(robot)
+    if named is not None and named != out.name:
+        raise ConfigError(f"env.name={env_name} is the {named}'s env, but env.robot describes the {out.name}: "
+                          f"select both with robot={out.name}, or set env.name")
+    return out
 
 
 def default_robot_model(name: str = DEFAULT_ROBOT) -> RobotModel:
@@ -134,9 +172,12 @@ def _model_block(name: str) -> dict[str, Any]:
 
 
 def robot_model_of(robot_cfg: Mapping[str, Any] | None) -> RobotModel:
-    """The description inside a composed (or saved) ``robot`` config; the default robot's when
-    the config has none (configs saved before the description existed)."""
-    block = (robot_cfg or {}).get("model") if robot_cfg is not None else None
+    """The description inside a composed ``robot`` config; a ConfigError when it has none (a
+    robot YAML with the SRBM numbers only can be solved, not retargeted or simulated)."""
+    block = robot_cfg.get("model") if robot_cfg is not None else None
+    if block is None:
+        raise ConfigError("robot.model is null: this robot has no full-body description (a `model:` block in "
+                          "conf/robot/<name>.yaml, README 'Adding a robot'); without one set fullbody.enabled=false")
     return RobotModel.from_plain(block)
 
 
@@ -275,14 +316,10 @@ def _subtree(model, root: int) -> np.ndarray:
 
 
 def default_robot_value(path: str) -> Any:
-    """``${default_robot:fall_bodies}``: a setting of the default robot's description, for term
-    configs composed without a robot (``${oc.select:robot.model.<path>,${default_robot:<path>}}``)."""
-    value: Any = default_robot_model().to_plain()
-    for part in str(path).split("."):
-        if not isinstance(value, dict) or part not in value:
-            raise ConfigError(f"the default robot's description has no {path!r}")
-        value = value[part]
-    return value
+    """``${default_robot:fall_bodies}``: a part of the default robot's description. The term
+    YAMLs now name robot parts as ``robot.<path>`` strings (srbm/env/manager.py); this resolver
+    stays for configs saved before that (``${oc.select:robot.model.<path>,${default_robot:<path>}}``)."""
+    return default_robot_model().part(str(path))
 
 
 def robot_tag(name) -> str:

@@ -17,8 +17,9 @@ def cassie_mjcf() -> Path:
 
 
 def compose(reward: str = "reference", randomization: str = "none", overrides=()):
-    """env / reward / randomization configs composed by Hydra from conf/ (``srbm.config.compose``)."""
+    """env / reward / randomization configs composed by Hydra from conf/ (``srbm.config.compose``),
+    with the robot they run (its description and PD loop fill the env's)."""
     from srbm.config import compose as compose_config
 
-    return compose_config(["+env=cassie", f"+reward={reward}", f"+randomization={randomization}", *overrides],
-                          config_name=None)
+    return compose_config(["+robot=cassie", "+env=cassie", f"+reward={reward}", f"+randomization={randomization}",
+                           *overrides], config_name=None)

@@ -42,7 +42,8 @@ def test_h1_maneuvers_converge_and_are_feasible(compose, h1, overrides):
 
     robot, model = h1
     cfg = compose("robot=h1", *overrides)
-    assert "leg_workspace" not in cfg.constraints and "motor_torque" not in cfg.constraints
+    # the default constraint set, the beyond-the-paper terms with the H1's own numbers (tests/test_h1_limits.py)
+    assert {"leg_workspace", "hip_roll_torque", "motor_torque"} <= set(cfg.constraints)
     problem = build_problem(cfg)
     result = problem.solve()
     assert result.converged, result.status
@@ -105,12 +106,23 @@ def test_the_h1_environment_passes_torchrl_checks(tmp_path):
                    "output.recording=false", "output.plots=false", f"hydra.run.dir={tmp_path / 'job'}")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "2 feasible for h1" in proc.stdout + proc.stderr
+    # an entry knows its robot: a replay draws the H1, not the default robot
+    from srbm.library import Library
+    from srbm.viz.rerun_trajectory import _scene_for
+
+    entry = Library.load(lib).entries()[0]
+    assert entry.meta["robot"] == "h1" and _scene_for(None, entry).nq == entry.qpos.shape[1]
     cfg = compose(["robot=h1", "task=train", f"reference.dir={lib}", "randomization=paper"])
-    assert cfg.env.name == "h1" and list(cfg.reward.terms.hip_roll.params.joints) == ["left_hip_roll_joint",
-                                                                                       "right_hip_roll_joint"]
+    assert cfg.env.name == "h1" and cfg.reward.terms.hip_roll.params.joints == "robot.joint_groups.hip_roll"
     run = rl_run(cfg)
     env = make_env(run.env, run.reward, run.randomization, load_provider(cfg), mjcf=run.mjcf, num_envs=2, seed=0,
                    termination_cfg=run.termination)
+    # the terms' robot parts are the H1's, looked up in its description when the env is built
+    base = env
+    hip_roll = next(t for t in base.rewards.terms if t.name == "hip_roll")
+    fallen = next(t for t in base.terminations.terms if t.name == "fallen")
+    assert hip_roll.params["joints"] == ["left_hip_roll_joint", "right_hip_roll_joint"]
+    assert "torso_link" in fallen.params["bodies"] and "left_ankle_link" not in fallen.params["bodies"]
     check_env_specs(env, seed=0)
     assert env.observation_spec["observation"].shape == (2, 36) and env.action_spec.shape == (2, 10)
     assert env.obs_slices["passive_joint_position"] == slice(33, 33)

@@ -139,6 +139,43 @@ ROBOT_PART_NAMES = re.compile(r"cassie|left-foot|hip-roll", re.IGNORECASE)
 ROBOT_DESCRIPTION_LOADER = "srbm.robot_model"   # where the default robot's name may live
 
 
+def described_part_names() -> tuple[set[str], set[str]]:
+    """``(robot names, part names)`` of every description in conf/robot/*.yaml: the robot's
+    name and the file's stem, and every body, joint and site its model block names."""
+    import yaml
+
+    robots, parts = set(), set()
+    for path in sorted((REPO / "conf" / "robot").glob("*.yaml")):
+        model = (yaml.safe_load(path.read_text()) or {}).get("model")
+        if not model:
+            continue
+        robots |= {path.stem.lower(), str(model.get("name", path.stem)).lower()}
+        for key in ("base_body", "motors", "passive_joints", "held_joints", "spring_joints", "foot_bodies",
+                    "fall_bodies", "foot_sites"):
+            value = model.get(key) or []
+            parts |= {value} if isinstance(value, str) else set(value)
+        for members in (model.get("joint_groups") or {}).values():
+            parts |= set(members)
+        for name, site in (model.get("sites") or {}).items():
+            parts |= {name, site["body"]}
+    return robots, parts
+
+
+def names_a_robot_part(token: str, robots: set[str], parts: set[str]) -> bool:
+    """A code token that quotes a described part (``"left_knee_joint"``), or holds a robot's
+    name as a word (``cassie_env``, ``"h1"``), or matches the original pattern. (A bare name
+    such as a variable ``pelvis`` is code's own word, not a part, and so is a bare name too short
+    to tell from a symbol: ``h1``, a height, is an identifier; ``"h1"`` is the robot.)"""
+    if ROBOT_PART_NAMES.search(token):
+        return True
+    quoted = token[:1] in "'\""
+    text = token.strip("'\"").lower() if quoted else token.lower()
+    if quoted and text in parts:
+        return True
+    words = set(re.split(r"[^a-z0-9]+", text))
+    return bool(words & (robots if quoted else {r for r in robots if len(r) > 3}))
+
+
 def code_without_docs(source: str) -> list[tuple[int, str]]:
     """``(line, text)`` of every token of ``source`` that is code: comments and docstrings (a
     module's, class's or function's first statement, a string) dropped, strings in code kept."""
@@ -158,11 +195,13 @@ def code_without_docs(source: str) -> list[tuple[int, str]]:
 
 
 def robot_part_names_in_code() -> dict[str, list[str]]:
+    robots, parts = described_part_names()
     found = {}
     for name, path in modules().items():
         if name == ROBOT_DESCRIPTION_LOADER:
             continue
-        hits = [f"{line}: {text}" for line, text in code_without_docs(path.read_text()) if ROBOT_PART_NAMES.search(text)]
+        hits = [f"{line}: {text}" for line, text in code_without_docs(path.read_text())
+                if names_a_robot_part(text, robots, parts)]
         if hits:
             found[name] = hits
     return found
@@ -174,6 +213,17 @@ def test_the_part_name_reader_skips_docs_and_sees_code():
               'NAME = "cassie-pelvis"\n')
     hits = [(line, text) for line, text in code_without_docs(source) if ROBOT_PART_NAMES.search(text)]
     assert hits == [(5, '"left-foot"'), (6, '"cassie-pelvis"')]
+
+
+def test_part_names_come_from_every_description():
+    """The pattern is built from conf/robot/*.yaml: the H1's parts and name are caught as
+    Cassie's are, and a generic word is not."""
+    robots, parts = described_part_names()
+    assert {"cassie", "h1"} <= robots and {"left_knee_joint", "left-foot-pt", "torso_link"} <= parts
+    caught = [t for t in ('"left_knee_joint"', "cassie_env", '"H1"', "'torso_link'", '"h1_env"', "pelvis_height",
+                          "pelvis", "h1", '"left"', "knee")
+              if names_a_robot_part(t, robots, parts)]
+    assert caught == ['"left_knee_joint"', "cassie_env", '"H1"', "'torso_link'", '"h1_env"']
 
 
 def test_no_module_names_a_robot_part():

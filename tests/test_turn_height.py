@@ -1,12 +1,16 @@
-"""The turn's CoM height band (ours, beyond the paper: Turn.Settings min_height / max_height):
-the solved turn keeps p_z inside it at every knot, without it the turn crouches below it, and the
-registered NumPy check catches a trajectory that leaves it."""
+"""The turn's CoM height band (ours, beyond the paper: Turn.Settings min_height / max_height, set
+from the robot's `limits:` by conf/maneuver/turn.yaml): the solved turn keeps p_z inside it at
+every knot, without it the turn crouches below it, and the registered NumPy check catches a
+trajectory that leaves it."""
 
 import copy
 import dataclasses
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
 from srbm.tasks.maneuver_config import build_problem
 from srbm.to.maneuvers.checking import MANEUVER_CHECKS, segment_parts
@@ -14,8 +18,8 @@ from srbm.to.maneuvers.turn import Turn
 from srbm.to.verify import failures
 
 KNOTS = 10
-DEFAULTS = Turn.Settings()
-LO, HI = DEFAULTS.min_height, DEFAULTS.max_height
+LIMITS = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf/robot/cassie.yaml").read_text())["limits"]
+LO, HI = LIMITS["turn_min_height"], LIMITS["turn_max_height"]   # Cassie's band
 
 
 @pytest.fixture(scope="module")
@@ -35,9 +39,18 @@ def own_check(tr) -> dict:
     return MANEUVER_CHECKS.get("turn").check(tr, part)
 
 
-def test_defaults_are_a_band():
+def test_defaults_are_a_band(compose):
     assert LO is not None and HI is not None and 0.45 < LO < HI
     assert {f.name for f in dataclasses.fields(Turn.Settings)} >= {"min_height", "max_height"}
+    # the schema's default is the paper's turn (no band); the YAMLs take the robot's, every segment
+    assert Turn.Settings().min_height is None and Turn.Settings().max_height is None
+    turn = compose("maneuver=turn").maneuver
+    assert (turn.min_height, turn.max_height) == (LO, HI)
+    for seg in compose("maneuver=turn_then_turn").maneuver.segments:
+        assert (seg.min_height, seg.max_height) == (LO, HI)
+    h1 = compose("robot=h1", "maneuver=turn").maneuver
+    assert (h1.min_height, h1.max_height) == tuple(compose("robot=h1").robot.limits[k]
+                                                   for k in ("turn_min_height", "turn_max_height"))
 
 
 def test_the_solved_turn_stays_in_the_band(solve):

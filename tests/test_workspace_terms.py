@@ -26,9 +26,20 @@ TURN = ("maneuver=turn", "speed=2.0")
 
 
 def test_defaults_hold_the_terms(compose):
-    cons = compose().constraints
+    cfg = compose()
+    cons, lim = cfg.constraints, cfg.robot.limits
     assert "leg_workspace" in cons and "hip_roll_torque" in cons and cons.leg_length.min == 0.45
     assert list(cons.leg_workspace.hip) == list(cons.hip_roll_torque.hip)
+    # the numbers are the robot's (conf/robot/cassie.yaml `limits:`), the constraint YAMLs only read them
+    assert list(cons.leg_workspace.hip) == list(lim.hip) and cons.hip_roll_torque.max_nm == lim.hip_roll_max_nm == 94.0
+    assert (cons.leg_workspace.outward_deg, cons.leg_workspace.inward_deg) == (lim.outward_deg, lim.inward_deg) == (18.0, 12.0)
+    assert list(cons.motor_torque.motors) == ["left-knee"] and cons.motor_torque.max_ratio == 0.86
+    import yaml
+    from conftest import REPO
+    for term in ("leg_workspace", "hip_roll_torque", "motor_torque", "leg_length", "stance_yaw"):
+        body = yaml.safe_load((REPO / f"conf/constraints/{term}.yaml").read_text())[term]
+        numbers = [k for k, v in body.items() if isinstance(v, (int, float, list))]
+        assert not numbers, (term, numbers)   # no robot's number in a generic constraint YAML
 
 
 def test_hip_is_the_models_hip_roll_joint_relative_to_the_com(compose, retargeter):

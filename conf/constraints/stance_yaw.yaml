@@ -2,10 +2,12 @@
 # Beyond the paper: a planted foot does not twist on the ground, so while a foot is in stance
 # the body's heading stays within max_deg of its heading at that foot's touch-down
 # (srbm.to.constraints.StanceYaw; the full-body retargeting keeps a stance foot's heading from
-# touch-down the same way). Only the hip-yaw joint turns the body over a planted foot, and its
-# range is +-22.5 deg (cassie.xml); the joint reads about the body's heading change plus 1 deg.
+# touch-down the same way). Only the hip-yaw joint turns the body over a planted foot, so
+# max_deg is the robot's, within its hip-yaw range (conf/robot/<name>.yaml `limits:
+# stance_yaw_deg`; Cassie 18 deg of +-22.5, the joint reading about the body's heading change
+# plus 1 deg).
 #
-# Why: without it, spin_jump height=1.0 yaw=180 winds up to -25 deg on planted feet before the
+# Why: without it, Cassie's spin_jump height=1.0 yaw=180 winds up to -25 deg on planted feet before the
 # take-off and turns 30 deg on them after landing. Both hip yaws then sit on their limit for 9
 # and 11 knots, and the retargeting, held there, missed the CoM by 3.0 mm on one machine and by
 # 5.4 mm (over the 5 mm tolerance) on another. With 18 deg the take-off's hip yaws stay within
@@ -23,4 +25,4 @@ defaults:
   - _self_
 
 stance_yaw:
-  max_deg: 18.0   # deg, the hip-yaw range is 22.5
+  max_deg: ${robot.limits.stance_yaw_deg}   # deg, inside the robot's hip-yaw range

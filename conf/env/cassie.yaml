@@ -13,10 +13,10 @@ defaults:
 
 name: cassie
 robot: ${oc.select:robot.model,null}   # the composed robot's description (conf/robot/<name>.yaml: model); null: the default robot's
-pd:                       # joint-space gains per leg (hip roll, hip yaw, hip pitch, knee, foot), mirrored
-  kp: [100.0, 100.0, 88.0, 96.0, 50.0]   # N m / rad (the OSU Cassie PD gains)
-  kd: [10.0, 10.0, 8.0, 9.6, 5.0]        # N m s / rad
-  action_scale: [0.4, 0.4, 1.0, 1.0, 1.0]  # rad of set-point offset per unit action
+pd:                       # the robot's PD loop (conf/robot/cassie.yaml model.pd); null: the env's robot's; env.pd.kp=[...] overrides it
+  kp: ${oc.select:robot.model.pd.kp,null}
+  kd: ${oc.select:robot.model.pd.kd,null}
+  action_scale: ${oc.select:robot.model.pd.action_scale,null}
 init:
   # init.joint_noise (rad) on the joints outside Cassie's closed loops
   noisy_joints: [left-hip-roll, left-hip-yaw, left-hip-pitch, right-hip-roll, right-hip-yaw, right-hip-pitch]

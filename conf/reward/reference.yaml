@@ -29,5 +29,5 @@ terms:
   # r_drift = 0.3 if |p_y| < 0.2 else 0.3 exp(-|15 p_y|)
   lateral_drift: {func: lateral_drift, weight: 0.3, params: {deadband: 0.2, scale: 15.0}}
   # r_hip_roll = 0.1 exp(-|w_hip_roll|),  r_hip_yaw = 0.1 exp(-|w_hip_yaw|)
-  hip_roll: {func: joint_velocity, weight: 0.1, params: {joints: '${oc.select:robot.model.joint_groups.hip_roll,${default_robot:joint_groups.hip_roll}}', scale: 1.0}}
-  hip_yaw: {func: joint_velocity, weight: 0.1, params: {joints: '${oc.select:robot.model.joint_groups.hip_yaw,${default_robot:joint_groups.hip_yaw}}', scale: 1.0}}
+  hip_roll: {func: joint_velocity, weight: 0.1, params: {joints: robot.joint_groups.hip_roll, scale: 1.0}}
+  hip_yaw: {func: joint_velocity, weight: 0.1, params: {joints: robot.joint_groups.hip_yaw, scale: 1.0}}

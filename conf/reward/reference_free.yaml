@@ -16,6 +16,6 @@ terms:
   velocity_x: {func: velocity_command, weight: 0.35, params: {axis: x, scale: 1.0}}
   velocity_y: {func: velocity_command, weight: 0.1, params: {axis: y, scale: 1.0}}
   upright: {func: upright, weight: 0.1, params: {scale: 1.0}}
-  hip_roll: {func: joint_velocity, weight: 0.1, params: {joints: '${oc.select:robot.model.joint_groups.hip_roll,${default_robot:joint_groups.hip_roll}}', scale: 1.0}}
-  hip_yaw: {func: joint_velocity, weight: 0.1, params: {joints: '${oc.select:robot.model.joint_groups.hip_yaw,${default_robot:joint_groups.hip_yaw}}', scale: 1.0}}
+  hip_roll: {func: joint_velocity, weight: 0.1, params: {joints: robot.joint_groups.hip_roll, scale: 1.0}}
+  hip_yaw: {func: joint_velocity, weight: 0.1, params: {joints: robot.joint_groups.hip_yaw, scale: 1.0}}
   action_rate: {func: action_rate, weight: 0.05, params: {scale: 1.0}}

@@ -11,7 +11,7 @@ terms:
   fallen:
     func: fall_contact
     params:
-      bodies: '${oc.select:robot.model.fall_bodies,${default_robot:fall_bodies}}'   # the robot's (conf/robot/<name>.yaml)
+      bodies: robot.fall_bodies   # the env's robot's (conf/robot/<name>.yaml model.fall_bodies; srbm/env/manager.py)
   pelvis_low: {func: pelvis_height, params: {min_height: 0.4}}   # apex: height < 0.4 m
   tilted: {func: tilt, params: {max_angle: 0.8}}
   low_reward: {func: reward_below, params: {threshold: 0.3, grace_steps: 0}}   # apex: reward < 0.3

@@ -11,6 +11,6 @@ terms:
   fallen:
     func: fall_contact
     params:
-      bodies: '${oc.select:robot.model.fall_bodies,${default_robot:fall_bodies}}'   # the robot's (conf/robot/<name>.yaml)
+      bodies: robot.fall_bodies   # the env's robot's (conf/robot/<name>.yaml model.fall_bodies; srbm/env/manager.py)
   pelvis_low: {func: pelvis_height, params: {min_height: 0.4}}
   tilted: {func: tilt, params: {max_angle: 0.8}}

@@ -13,7 +13,7 @@ terms:
   fallen:                                               # ours: a non-foot body touches the floor
     func: fall_contact
     params:
-      bodies: '${oc.select:robot.model.fall_bodies,${default_robot:fall_bodies}}'   # the robot's (conf/robot/<name>.yaml)
+      bodies: robot.fall_bodies   # the env's robot's (conf/robot/<name>.yaml model.fall_bodies; srbm/env/manager.py)
   pelvis_low: {func: pelvis_height, params: {min_height: 0.6}}   # roadrunner: base height < 0.6 m
   tilted: {func: tilt, params: {max_angle: 0.8}}        # ours: pelvis z axis > 0.8 rad from vertical
   low_reward: {func: reward_below, params: {threshold: 0.4, grace_steps: 0}}   # roadrunner: reward < 0.4

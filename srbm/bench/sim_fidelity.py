@@ -72,7 +72,7 @@ def fidelity(fast: dict, paper: dict, seeds=range(5), duration: float = 1.0, noi
         policy_hz = 1.0 / (envs[0].sim.base_substeps * envs[0].dt_sim)
         steps = int(round(duration * policy_hz))
         rng = np.random.default_rng(int(seed))
-        actions = rng.uniform(-noise, noise, (steps, 10)) / envs[0].action_scale
+        actions = rng.uniform(-noise, noise, (steps, envs[0].num_motors)) / envs[0].action_scale
         (c0, q0, d0), (c1, q1, d1) = (_trace(e, actions) for e in envs)
         half = steps // 2 - 1
         rows.append({"seed": int(seed), "steps": steps, "diverged": bool(d0 or d1),

@@ -104,7 +104,7 @@ def collection(trainer, robots: int, steps: int) -> dict:
 
     base = trainer.factory(num_envs=robots, seed=1, seed_torch=False).base_env
     rollout = Rollout(base, trainer.models, 1, step_critic=bool(trainer.tcfg.collector.critic_in_collection))
-    buf = allocate(robots, steps, trainer.obs_dim, 10, base.rewards.names, rollout.state_shapes())
+    buf = allocate(robots, steps, trainer.obs_dim, base.num_motors, base.rewards.names, rollout.state_shapes())
     out = {}
     for name, run in (("torchrl", torchrl_steps), ("lean", lambda n: rollout.collect(buf, n))):
         run(min(steps, 20))

@@ -29,12 +29,11 @@ def compose(overrides: list[str]):
     from omegaconf import OmegaConf
 
     from srbm.bench.solve import compose as compose_config
-    from srbm.robot_model import DEFAULT_ROBOT
 
     defaults = OmegaConf.load(REPO / "conf/config.yaml").get("defaults", [])
     groups = {next(iter(d)) for d in defaults if hasattr(d, "keys")}
     base = [f"{'' if g in groups else '+'}{g}={v}" for g, v in
-            (("train", "ppo"), ("env", DEFAULT_ROBOT), ("reward", "reference"), ("randomization", "paper"))
+            (("train", "ppo"), ("reward", "reference"), ("randomization", "paper"))   # env: the robot's
             if not any(o.lstrip("+").startswith(f"{g}=") for o in overrides)]
     return compose_config(["task=train", *base, *overrides])
 

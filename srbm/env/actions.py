@@ -30,8 +30,8 @@ FEEDFORWARD_GRID = 64     # phases per reference period at which the static torq
 
 @ACTION_CENTRES.register("standing")
 def standing_centre(env, step_end_time: np.ndarray) -> np.ndarray:
-    """(N, 10) the nominal standing pose's motor angles."""
-    return np.broadcast_to(env.sim.nominal_motor, (env.num_envs, 10))
+    """(N, motors) the nominal standing pose's motor angles."""
+    return np.broadcast_to(env.sim.nominal_motor, (env.num_envs, env.num_motors))
 
 
 def _reference_joints(env, ref: dict) -> np.ndarray:
@@ -44,13 +44,13 @@ def _reference_joints(env, ref: dict) -> np.ndarray:
 
 @ACTION_CENTRES.register("reference")
 def reference_centre(env, step_end_time: np.ndarray) -> np.ndarray:
-    """(N, 10) each robot's reference motor angles at ``step_end_time`` (its episode time)."""
+    """(N, motors) each robot's reference motor angles at ``step_end_time`` (its episode time)."""
     return _reference_joints(env, env.reference_at(step_end_time))
 
 
 @ACTION_CENTRES.register("reference_feedforward")
 def reference_feedforward_centre(env, step_end_time: np.ndarray) -> np.ndarray:
-    """(N, 10) ``reference`` plus each robot's static support torques at that phase over kp."""
+    """(N, motors) ``reference`` plus each robot's static support torques at that phase over kp."""
     ref = env.reference_at(step_end_time)
     joints = _reference_joints(env, ref)
     tables = _feedforward(env).tables(env.references())        # (N, G + 1, 10), N m
@@ -89,7 +89,7 @@ class FeedforwardTorques:
         self._stacked: tuple[tuple[int, ...], np.ndarray] | None = None
 
     def table(self, ref) -> np.ndarray:
-        """(G + 1, 10) torques of one looped reference over one period."""
+        """(G + 1, motors) torques of one looped reference over one period."""
         hit = self._per_ref.get(id(ref))
         if hit is not None and hit[0] is ref:
             return hit[1]
@@ -110,7 +110,7 @@ class FeedforwardTorques:
         return out
 
     def tables(self, refs: list) -> np.ndarray:
-        """(N, G + 1, 10) the tables of ``refs`` stacked (re-stacked only when ``refs`` change)."""
+        """(N, G + 1, motors) the tables of ``refs`` stacked (re-stacked only when ``refs`` change)."""
         key = tuple(id(r) for r in refs)
         if self._stacked is None or self._stacked[0] != key:
             self._stacked = (key, np.stack([self.table(r) for r in refs]))

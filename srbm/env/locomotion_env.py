@@ -58,7 +58,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 from collections import OrderedDict
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -77,7 +76,7 @@ from srbm.env.terrain import Terrain
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import RobotLayout, build_model
 from srbm.env.schema import EnvConfig
-from srbm.robot_model import RobotModel, load_spec, resolve_mjcf
+from srbm.robot_model import RobotModel, env_robot_model, load_spec, resolve_mjcf
 from srbm.env.sim import BatchedRobot, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
@@ -85,22 +84,31 @@ from srbm.looped_reference import ReferenceBatch
 TERMINATION_REASONS = ("none", "diverged", "fallen", "pelvis_low", "tilted", "low_reward")   # the default's
 
 
-def as_config(schema, cfg) -> DictConfig:
-    """``cfg`` (a dict, DictConfig or dataclass) merged onto its schema, validated."""
+def as_config(schema, cfg):
+    """``cfg`` (a dict, DictConfig or dataclass) merged onto its schema and validated there (a
+    misspelt key or a wrong type fails), back as an instance of the schema's dataclass: plain
+    typed data, read every step without OmegaConf's overhead."""
+    if isinstance(cfg, schema):
+        return copy.deepcopy(cfg)
     base = OmegaConf.structured(schema)
-    if cfg is None:
-        return base
-    if dataclasses.is_dataclass(cfg):
-        cfg = OmegaConf.structured(cfg)
-    elif isinstance(cfg, DictConfig):
-        # resolved where it was composed: its interpolations (env.robot: the composed robot's
-        # description) point outside the node
-        cfg = OmegaConf.to_container(cfg, resolve=True)
-    return OmegaConf.merge(base, cfg)
+    if cfg is not None:
+        if dataclasses.is_dataclass(cfg):
+            cfg = OmegaConf.structured(cfg)
+        elif isinstance(cfg, DictConfig):
+            # resolved where it was composed: its interpolations (env.robot: the composed robot's
+            # description) point outside the node
+            cfg = OmegaConf.to_container(cfg, resolve=True)
+        base = OmegaConf.merge(base, cfg)
+    return OmegaConf.to_object(base)
 
 
-def _per_motor(values, name: str, motors: int) -> np.ndarray:
-    """One value per motor: ``motors`` values, or half as many for the left leg, mirrored."""
+def _per_motor(values, name: str, motors: int, robot: RobotModel) -> np.ndarray:
+    """One value per motor: ``motors`` values, or half as many for the left leg, mirrored;
+    ``values`` None: the robot description's (``robot.model.pd``)."""
+    if values is None:
+        values = robot.pd.get(name)
+        if values is None:
+            raise ValueError(f"env.pd.{name} is not set, and the {robot.name} description has no model.pd.{name}")
     values = np.asarray(list(values), float)
     if motors % 2 == 0 and values.shape == (motors // 2,):
         return np.concatenate([values, values])
@@ -116,7 +124,7 @@ class LocomotionEnv(EnvBase):
                  model=None, num_envs: int = 1, seed: int = 0, device="cpu") -> None:
         super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
         self.cfg = as_config(EnvConfig, env_cfg)
-        self.robot = RobotModel.from_plain(self.cfg.robot)   # None: the default robot's description
+        self.robot = env_robot_model(self.cfg.robot, self.cfg.name)
         self.provider = provider
         self.num_envs = int(num_envs)
         cfg = self.cfg
@@ -142,10 +150,10 @@ class LocomotionEnv(EnvBase):
         self.layout = RobotLayout.from_model(model, self.robot)
         self.terrain = terrain
         self.num_motors = motors = len(self.layout.motor_actuator)
-        self.pd_kp = _per_motor(cfg.pd.kp, "kp", motors)
+        self.pd_kp = _per_motor(cfg.pd.kp, "kp", motors, self.robot)
         self.sim = BatchedRobot(
             model, self.layout, self.num_envs, kp=self.pd_kp,
-            kd=_per_motor(cfg.pd.kd, "kd", motors), substeps=int(round(substeps)),
+            kd=_per_motor(cfg.pd.kd, "kd", motors, self.robot), substeps=int(round(substeps)),
             foot_point=list(cfg.observation.foot_point),
             max_joint_velocity=float(simc.max_joint_velocity))
         self.sim.terrain = terrain
@@ -155,7 +163,7 @@ class LocomotionEnv(EnvBase):
                              f"({self.dt_sim:g} s) below one policy step")
         self.sim.latency_substeps = int(round(latency))
         self.observations = ObservationManager(cfg.observation.terms, self.robot, cfg.observation.noise)
-        self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale", motors)
+        self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale", motors, self.robot)
         # a synthetic provider (a test double) has no full-body states: actions centre on standing
         centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
         self.action_centre_name = centre
@@ -163,16 +171,16 @@ class LocomotionEnv(EnvBase):
         self.policy_dt = 1.0 / float(cfg.rates.policy_hz)
         # reward, termination and randomization configs: plain declared terms, built (and their
         # params checked against their functions) by the term managers
-        self.rewards = RewardManager(reward_cfg)
+        self.rewards = RewardManager(reward_cfg, self.robot)
         self.termination_cfg = default_config() if termination_cfg is None else termination_cfg
-        self.terminations = TerminationManager(self.termination_cfg)
-        self.randomization = RandomizationManager(randomization_cfg)
+        self.terminations = TerminationManager(self.termination_cfg, self.robot)
+        self.randomization = RandomizationManager(randomization_cfg, self.robot)
         self._has_interval_events = self.randomization.has("interval")
         self.episode_steps = int(cfg.episode_steps)
         self.clock_smoothing = float(cfg.clock_smoothing)
-        # plain copies of the settings read every step / reset (DictConfig access is slow)
-        self._init = SimpleNamespace(**OmegaConf.to_container(cfg.init, resolve=True))
-        self._command = SimpleNamespace(**OmegaConf.to_container(cfg.command, resolve=True))
+        # the settings read every step / reset (typed dataclasses: srbm/env/schema.py)
+        self._init = cfg.init
+        self._command = cfg.command
 
         n = self.num_envs
         self.commands = SpeedCommands(n, rate=float(cfg.command.rate), quantum=float(cfg.command.quantum),
@@ -376,7 +384,7 @@ class LocomotionEnv(EnvBase):
         return self._to_td(self.step_arrays(tensordict.get("action").detach().to("cpu").numpy()))
 
     def step_arrays(self, action: np.ndarray) -> dict[str, Any]:
-        """One policy step of every robot for ``action`` (N, 10), its outputs as NumPy arrays
+        """One policy step of every robot for ``action`` (N, motors), its outputs as NumPy arrays
         (what ``_step`` puts in its tensordict; the lean collector calls this)."""
         action = np.asarray(action, np.float64).reshape(self.num_envs, self.num_motors)
         action = np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)

@@ -11,6 +11,12 @@ its declaration but never computes it (a reward term switched off by an ablation
 A manager's ``leading`` names the positional arguments its functions take before ``params``:
 ``("state",)`` for rewards and terminations (the batched :class:`~srbm.env.sim.StepState`; one
 value per robot back), ``("sim", "i", "rng")`` for events.
+
+A param may name a part of the robot instead of listing it: the string ``robot.<field>`` or
+``robot.<field>.<key>`` (``bodies: robot.fall_bodies``, ``joints: robot.joint_groups.hip_roll``)
+is looked up in the robot description the manager is built with
+(:meth:`srbm.robot_model.RobotModel.part`), so one reward or termination YAML serves every robot
+and a term built for the H1 cannot get Cassie's bodies.
 """
 
 from __future__ import annotations
@@ -49,7 +55,7 @@ class TermManager:
     def __init__(self, cfg: Mapping[str, Any] | None, registry: Registry, *, kind: str,
                  skip_zero_weight: bool = False, default_weight: float = 1.0,
                  leading: tuple[str, ...] = ("state",), modes: tuple[str, ...] | None = None,
-                 default_mode: str | None = None) -> None:
+                 default_mode: str | None = None, robot=None) -> None:
         cfg = plain(cfg or {})
         self.kind = kind
         self.declared: list[str] = []
@@ -68,7 +74,8 @@ class TermManager:
                 if mode not in modes:
                     raise ValueError(f"{kind} {name!r}: mode must be one of {modes}, not {mode!r}")
             func = registry.get(str(spec["func"]))
-            params = plain(spec.get("params", {}) or {})
+            params = {key: robot_part(value, robot, f"{kind} {name!r} params.{key}")
+                      for key, value in plain(spec.get("params", {}) or {}).items()}
             try:
                 inspect.signature(func).bind(*([None] * len(leading)), **params)
             except TypeError as exc:
@@ -79,6 +86,23 @@ class TermManager:
     def names(self) -> list[str]:
         """Names of the terms that are computed."""
         return [t.name for t in self.terms]
+
+
+ROBOT_PART_PREFIX = "robot."
+
+
+def robot_part(value: Any, robot, where: str) -> Any:
+    """``value``, or the robot's part it names (``"robot.fall_bodies"``); ``robot`` None: the
+    default robot's description."""
+    if not (isinstance(value, str) and value.startswith(ROBOT_PART_PREFIX)):
+        return value
+    from srbm.errors import ConfigError
+    from srbm.robot_model import RobotModel
+
+    try:
+        return RobotModel.from_plain(robot).part(value[len(ROBOT_PART_PREFIX):])
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
 
 
 def plain(params: Any) -> Any:

@@ -135,7 +135,8 @@ class ObservationManager:
             if unknown:
                 raise ValueError(f"env.observation.terms.{name}.{sorted(unknown)[0]}: no such setting "
                                  f"({', '.join(TERM_KEYS)})")
-        built = TermManager({"terms": terms_cfg}, OBSERVATIONS, kind="observation term", leading=("env", "state"))
+        built = TermManager({"terms": terms_cfg}, OBSERVATIONS, kind="observation term", leading=("env", "state"),
+                            robot=robot)
         self.terms: list[ObservationTerm] = []
         self.slices: dict[str, slice] = {}
         start = 0

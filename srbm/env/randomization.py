@@ -153,9 +153,9 @@ def friction_geoms(model, floor: int) -> np.ndarray:
 class RandomizationManager(TermManager):
     """Applies the declared event terms of a randomization config, in their declared order."""
 
-    def __init__(self, cfg: Mapping[str, Any] | None) -> None:
+    def __init__(self, cfg: Mapping[str, Any] | None, robot=None) -> None:
         super().__init__(cfg, EVENT_TERMS, kind="randomization term", leading=("sim", "i", "rng"),
-                         modes=MODES, default_mode="reset")
+                         modes=MODES, default_mode="reset", robot=robot)
         for term in self.terms:
             clash = [k for k in CONTEXT if k in term.params]
             if clash:

@@ -223,9 +223,10 @@ class RewardManager(TermManager):
     """Evaluates the declared terms of a reward config (weight-0 terms are kept in
     :attr:`declared` and skipped)."""
 
-    def __init__(self, cfg: Mapping[str, Any]) -> None:
+    def __init__(self, cfg: Mapping[str, Any], robot=None) -> None:
         cfg = plain(cfg or {})
-        super().__init__(cfg, REWARD_TERMS, kind="reward term", skip_zero_weight=True, default_weight=0.0)
+        super().__init__(cfg, REWARD_TERMS, kind="reward term", skip_zero_weight=True, default_weight=0.0,
+                         robot=robot)
         self.normalize = bool(cfg.get("normalize", True))
         total = sum(abs(t.weight) for t in self.terms)
         self.scale = 1.0 / total if (self.normalize and total > 0) else 1.0

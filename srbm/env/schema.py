@@ -41,10 +41,11 @@ class SimConfig:
 @dataclass
 class PDConfig:
     # joint-space PD gains (N m / rad, N m s / rad) in the robot's motor order (robot.model.motors), and the scale that
-    # maps an action in [-1, 1] to a set-point offset (rad) around the nominal standing pose
-    kp: list[float] = MISSING
-    kd: list[float] = MISSING
-    action_scale: list[float] = MISSING
+    # maps an action in [-1, 1] to a set-point offset (rad) around the nominal standing pose. conf/env/<robot>.yaml
+    # takes them from the composed robot (robot.model.pd); None: the env's robot description's pd
+    kp: Optional[list[float]] = None
+    kd: Optional[list[float]] = None
+    action_scale: Optional[list[float]] = None
     centre: str = "standing"     # what an action offsets: standing | reference (srbm.env.actions)
 
 

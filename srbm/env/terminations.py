@@ -75,8 +75,9 @@ def com_distance(state: StepState, max_distance: float = 0.5, axes: list[str] = 
 class TerminationManager(TermManager):
     """The declared termination terms; :meth:`compute` gives each robot's reason code."""
 
-    def __init__(self, cfg: Mapping[str, Any]) -> None:
-        super().__init__(plain(cfg or {}), TERMINATION_TERMS, kind="termination term", skip_zero_weight=True)
+    def __init__(self, cfg: Mapping[str, Any], robot=None) -> None:
+        super().__init__(plain(cfg or {}), TERMINATION_TERMS, kind="termination term", skip_zero_weight=True,
+                         robot=robot)
         if not any(t.func is diverged for t in self.terms):
             raise ValueError("the termination config needs a term of func 'diverged' "
                              "(a diverged simulation must end its episode)")

@@ -21,7 +21,9 @@ has no file to edit: the terrain needs ``robot.mjcf`` (a file).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Mapping
 
 import mujoco
 import numpy as np
@@ -44,7 +46,8 @@ class Terrain:
 
     @classmethod
     def from_config(cls, cfg) -> Terrain:
-        t = cls(*(float(cfg[k]) for k in ("length", "width", "resolution", "back", "max_height", "max_depth")))
+        get = cfg.get if isinstance(cfg, Mapping) else functools.partial(getattr, cfg)
+        t = cls(*(float(get(k)) for k in ("length", "width", "resolution", "back", "max_height", "max_depth")))
         if not (t.length > 0 and t.width > 0 and 0 < t.resolution < min(t.length, t.width)):
             raise ValueError(f"env.terrain: length, width > 0 and 0 < resolution < both, got {t}")
         if not (t.max_height > 0 and t.max_depth > 0 and 0 <= t.back < t.length):

@@ -2,13 +2,17 @@
 
 ``python -m srbm.fullbody.leg_torque_fit [--robot NAME] [--mjcf FILE] [--out conf/robot/leg_torque/<NAME>.yaml]``
 
+The hip comes from the robot's config (``robot.limits.hip``, conf/robot/<NAME>.yaml), the sampled
+region, grid and the other foot's pose from its ``robot.limits.torque_fit``.
+
 1. Poses: the left foot on a grid over the leg's spherical coordinates (hip-to-foot length,
    fore-aft and sideways angle; the region of conf/constraints' leg_length, leg_cone and
-   leg_workspace terms with a margin), pelvis upright, each pose
+   leg_workspace terms with a margin: ``robot.limits.torque_fit``), pelvis upright, each pose
    found by the retargeting's IK (mink) and kept only where the IK reaches it (CoM and feet
    within ``reach_m``, every joint in range). The grid is walked in serpentine order so that
-   each pose starts from its neighbour. The right foot stands 0.85 m below its hip
-   (:data:`OTHER_FOOT`; ``--other-foot mirror depth=0.6 ...`` fits over several poses). The
+   each pose starts from its neighbour. The right foot stands below its hip, extended (Cassie
+   0.85 m, the H1 0.8 m: ``torque_fit.other_foot``; ``--other-foot mirror depth=0.6 ...`` fits over
+   several poses). The
    whole-body CoM, and so the hip seen from the CoM, moves with the other leg: that error is not
    in the fit (a fit over mirrored, tucked and extended other legs is no better on the
    libraries' motions, and 4x worse on its own held-out poses) and the term's ``max_ratio``
@@ -38,10 +42,9 @@ from srbm.fullbody.statics import Statics
 from srbm.leg_torque import COORDINATES, LegTorqueFit, leg_coordinates, monomial_powers
 from srbm.trajectory import Trajectory
 
-DEFAULT_HIP = (0.039, 0.135, 0.128)           # conf/constraints/leg_workspace.yaml
-# sampled region (hip-to-foot length m, fore-aft and sideways angle deg): the TO's stance region
-# (CoM-to-foot 0.45..0.98 m, i.e. hip-to-foot ~0.55..1.1; leg_cone 40 deg; leg_workspace's
-# -12..+18 deg sideways) with a margin; poses the leg cannot reach are dropped
+DEFAULT_HIP = (0.039, 0.135, 0.128)           # the default robot's robot.limits.hip (conf/robot/*.yaml)
+# the sampled region when none is given (hip-to-foot length m, fore-aft and sideways angle deg):
+# the default robot's robot.limits.torque_fit; each robot's own is in its YAML
 REGION = {"length": (0.50, 1.12), "pitch": (-50.0, 55.0), "roll": (-15.0, 21.0)}
 REACH_M = 1.0e-3
 
@@ -53,11 +56,11 @@ def foot_offset(length: float, pitch: float, roll: float, side: float = 1.0) -> 
     return np.array([depth * tp, side * depth * tr, -depth])
 
 
-def grid(counts: tuple[int, int, int]) -> np.ndarray:
+def grid(counts: tuple[int, int, int], region: dict = REGION) -> np.ndarray:
     """(N, 3) hip-to-foot vectors of the left foot, on the region's grid, in serpentine order."""
-    axes = [np.linspace(*REGION["length"], counts[0]),
-            np.radians(np.linspace(*REGION["pitch"], counts[1])),
-            np.radians(np.linspace(*REGION["roll"], counts[2]))]
+    axes = [np.linspace(*region["length"], counts[0]),
+            np.radians(np.linspace(*region["pitch"], counts[1])),
+            np.radians(np.linspace(*region["roll"], counts[2]))]
     out = []
     for i, length in enumerate(axes[0]):
         pitches = axes[1] if i % 2 == 0 else axes[1][::-1]
@@ -67,9 +70,9 @@ def grid(counts: tuple[int, int, int]) -> np.ndarray:
     return np.array(out)
 
 
-def random_offsets(n: int, rng: np.random.Generator) -> np.ndarray:
-    lo = np.array([REGION["length"][0], math.radians(REGION["pitch"][0]), math.radians(REGION["roll"][0])])
-    hi = np.array([REGION["length"][1], math.radians(REGION["pitch"][1]), math.radians(REGION["roll"][1])])
+def random_offsets(n: int, rng: np.random.Generator, region: dict = REGION) -> np.ndarray:
+    lo = np.array([region["length"][0], math.radians(region["pitch"][0]), math.radians(region["roll"][0])])
+    hi = np.array([region["length"][1], math.radians(region["pitch"][1]), math.radians(region["roll"][1])])
     coords = rng.uniform(lo, hi, size=(n, 3))
     return np.array([foot_offset(*c) for c in coords[np.argsort(coords[:, 0])]])
 
@@ -84,13 +87,33 @@ def other_foot(offsets: np.ndarray, pose: str) -> np.ndarray:
     return np.tile([0.0, 0.0, -depth], (len(offsets), 1))
 
 
-OTHER_FOOT = ("depth=0.85",)   # the default: the other leg extended below its hip
+OTHER_FOOT = ("depth=0.85",)   # when none is given: the other leg extended below its hip
 
 
-def sample_moment_arms(retargeter: Retargeter, hip, offsets: np.ndarray, right: np.ndarray | None = None) -> dict[str, np.ndarray]:
+def fit_sampling(limits) -> dict:
+    """``robot.limits.torque_fit`` as build_fit's keywords: region, counts, other_foot, chain."""
+    cfg = dict(limits.get("torque_fit") or {}) if limits is not None else {}
+    if not cfg:
+        raise ValueError("robot.limits.torque_fit is not set: say how to sample the leg (length, pitch, roll, "
+                         "grid, other_foot, chain; as the default robot's YAML does)")
+    return {"region": {k: tuple(float(a) for a in cfg[k]) for k in ("length", "pitch", "roll")},
+            "counts": tuple(int(n) for n in cfg["grid"]), "other_foot": tuple(cfg["other_foot"]),
+            "chain": bool(cfg.get("chain", True))}
+
+
+def sample_moment_arms(retargeter: Retargeter, hip, offsets: np.ndarray, right: np.ndarray | None = None,
+                       *, chain: bool = True) -> dict[str, np.ndarray]:
     """IK poses with the left foot at ``offsets`` and the right at ``right`` (hip-to-foot, body frame,
     the hips at ``hip`` from the whole-body CoM; default: right foot 0.85 m below its hip) and the
-    left leg's exact moment arms: ``{"G": (N, n_leg_motors, 3), "reach_m": (N,), "joint_margin_rad": (N,)}``."""
+    left leg's exact moment arms: ``{"G": (N, n_leg_motors, 3), "reach_m": (N,), "joint_margin_rad": (N,)}``.
+    ``chain``: each pose starts from the one before (Cassie's fit); False: each from the standing
+    pose (the H1's: chained, its grid reached none of the first 400 poses, which start in the
+    unreachable short corner, and walked from the long end only 245 of 3168, the IK never
+    recovering once a pose had put a joint on its limit; each from `home`, 2027)."""
+    if not chain:
+        right = other_foot(offsets, "depth=0.85") if right is None else right
+        parts = [sample_moment_arms(retargeter, hip, offsets[i:i + 1], right[i:i + 1]) for i in range(len(offsets))]
+        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     kin = retargeter.kin
     hip = np.asarray(hip, float)
     k = len(offsets)
@@ -143,12 +166,12 @@ def held_out_error(fit: LegTorqueFit, offsets: np.ndarray, g: np.ndarray, force_
     return np.linalg.norm(pred - g, axis=2) * force_n
 
 
-def _reachable(retargeter: Retargeter, hip, offsets: np.ndarray, poses=OTHER_FOOT) -> tuple[np.ndarray, np.ndarray]:
+def _reachable(retargeter: Retargeter, hip, offsets: np.ndarray, poses=OTHER_FOOT, chain: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The left-foot offsets the IK reaches with each of OTHER_FOOT's right-foot poses, stacked,
     and their moment arms."""
     kept, arms = [], []
     for pose in poses:
-        s = sample_moment_arms(retargeter, hip, offsets, other_foot(offsets, pose))
+        s = sample_moment_arms(retargeter, hip, offsets, other_foot(offsets, pose), chain=chain)
         keep = (s["reach_m"] <= REACH_M) & (s["joint_margin_rad"] >= 0.0)
         kept.append(offsets[keep])
         arms.append(s["G"][keep])
@@ -157,12 +180,12 @@ def _reachable(retargeter: Retargeter, hip, offsets: np.ndarray, poses=OTHER_FOO
 
 def build_fit(model, *, hip=DEFAULT_HIP, degree: int = 4, counts=(24, 22, 9), check: int = 600,
               seed: int = 0, other_foot=OTHER_FOOT, mjcf: str | None = None, log=print,
-              robot=None) -> LegTorqueFit:
+              robot=None, region: dict = REGION, chain: bool = True) -> LegTorqueFit:
     retargeter = Retargeter(model, RetargetConfig(), robot=robot)
     kin = retargeter.kin
     n_leg = len(kin.motor_names) // 2
     start = time.perf_counter()
-    train, g = _reachable(retargeter, hip, grid(counts), other_foot)
+    train, g = _reachable(retargeter, hip, grid(counts, region), other_foot, chain)
     log(f"leg torque fit: {len(train)} of {len(other_foot) * int(np.prod(counts))} grid poses reachable "
         f"({time.perf_counter() - start:.1f} s)")
     coeffs, centre, scale = fit_moment_arms(train, g, degree)
@@ -172,7 +195,7 @@ def build_fit(model, *, hip=DEFAULT_HIP, degree: int = 4, counts=(24, 22, 9), ch
     fit = LegTorqueFit(hip=[float(v) for v in hip], motors=list(kin.motor_names[:n_leg]), limit_nm=limits,
                        degree=degree, centre=centre.tolist(), scale=scale.tolist(), coefficients=coeffs.tolist(),
                        domain=domain)
-    test, g_test = _reachable(retargeter, hip, random_offsets(check, np.random.default_rng(seed)), other_foot)
+    test, g_test = _reachable(retargeter, hip, random_offsets(check, np.random.default_rng(seed), region), other_foot, chain)
     err = held_out_error(fit, test, g_test)
     worst = err.max(axis=0)
     fit.accuracy = {
@@ -184,6 +207,9 @@ def build_fit(model, *, hip=DEFAULT_HIP, degree: int = 4, counts=(24, 22, 9), ch
     }
     fit.source = {"mjcf": Path(mjcf).name if mjcf else None, "grid": list(counts), "grid_poses": len(train), "other_foot": list(other_foot),
                   "reach_m": REACH_M, "generator": "python -m srbm.fullbody.leg_torque_fit"}
+    if region != REGION:   # (the default robot's file predates the per-robot regions; its own is REGION)
+        fit.source["region"] = {k: [float(a) for a in v] for k, v in region.items()}
+        fit.source["generator"] += f" --robot {retargeter.kin.robot.name}"
     log(f"leg torque fit: degree {degree}, held-out error at 1 kN (fraction of limit) "
         + ", ".join(f"{m} {e:.3f}" for m, e in zip(fit.motors, fit.accuracy["max_error_fraction_of_limit"]))
         + f" ({time.perf_counter() - start:.1f} s)")
@@ -222,15 +248,26 @@ def main(argv: list[str] | None = None) -> int:
                                                  "../shared, or MuJoCo Menagerie)")
     ap.add_argument("--out", default=None, help="default: conf/robot/leg_torque/<robot>.yaml")
     ap.add_argument("--degree", type=int, default=4)
-    ap.add_argument("--other-foot", nargs="+", default=list(OTHER_FOOT),
-                    help="the right foot's poses: mirror and/or depth=<m> below its hip")
+    ap.add_argument("--other-foot", nargs="+", default=None,
+                    help="the right foot's poses: mirror and/or depth=<m> below its hip (default: the robot's, "
+                         "robot.limits.torque_fit.other_foot)")
     ap.add_argument("--check", type=int, default=600, help="random held-out poses")
     args = ap.parse_args(argv)
+    from srbm.config import compose
+
     robot = default_robot_model(args.robot)
     args.out = args.out or f"conf/robot/leg_torque/{args.robot}.yaml"
     mjcf = resolve_mjcf(args.mjcf, robot)
-    fit = build_fit(load_model(args.mjcf, robot), degree=args.degree, check=args.check, other_foot=tuple(args.other_foot),
-                    mjcf=str(mjcf) if mjcf else None, robot=robot)
+    limits = compose([f"robot={args.robot}"]).robot.limits
+    hip = [float(v) for v in limits.hip]   # the robot's own (RobotLimits)
+    try:
+        sampling = fit_sampling(limits)
+    except ValueError as exc:
+        ap.error(f"{args.robot}: {exc}")
+    if args.other_foot:
+        sampling["other_foot"] = tuple(args.other_foot)
+    fit = build_fit(load_model(args.mjcf, robot), hip=hip, degree=args.degree, check=args.check,
+                    mjcf=str(mjcf) if mjcf else None, robot=robot, **sampling)
     atomic_write_text(args.out, to_yaml(fit))
     print(f"wrote {args.out}")
     return 0

@@ -69,6 +69,10 @@ class Kinematics:
         self.limited_range = m.jnt_range[self.limited_joints]
         self.spring_dofs = np.array([m.jnt_dofadr[_id(m, mujoco.mjtObj.mjOBJ_JOINT, j, robot)]
                                      for j in robot.spring_joints], dtype=int)
+        # the actuated joints the policy does not command (the H1's torso and arms), held at the
+        # standing pose: the retargeting freezes them
+        self.held_dofs = np.array([m.jnt_dofadr[_id(m, mujoco.mjtObj.mjOBJ_JOINT, j, robot)]
+                                   for j in robot.held_joints], dtype=int)
         # motors: the joint each drives, its gear and its joint-torque limit gear * ctrlrange
         # (the description's, in its order: a model's other actuators, e.g. arms, are not motors here)
         act = joint_actuators(m, [_id(m, mujoco.mjtObj.mjOBJ_JOINT, n, robot) for n in robot.motors], robot.motors)

@@ -10,7 +10,10 @@ At every knot the IK (mink, QP solver ``daqp``) asks for
   lift-off -> apex -> touch-down path), soles level and toes along the heading (a small cost);
 * the four closed-chain rods (connect equalities, ``EqualityConstraintTask``);
 * a small ``PostureTask`` toward the standing pose (legs only; the shin and heel springs
-  held near rest), inside the joint ranges (``ConfigurationLimit``).
+  held near rest), inside the joint ranges (``ConfigurationLimit``); the description's
+  ``held_joints`` (the H1's torso and arms, which the policy does not command) frozen at their
+  starting angles (``DofFreezingTask`` as an equality constraint: left free, the IK swung the
+  H1's arms and torso to their limits to move the CoM and then stalled, 3-6 cm off).
 
 Each knot iterates (step = the QP's velocity for dt = 1) until every hard residual is under
 its tolerance or the step stalls; the first knot starts from the standing pose with its loops
@@ -102,6 +105,8 @@ class Retargeter:
         self.tasks = [self.com_task, self.pelvis_task, *self.foot_tasks,
                       *([self.loop_task] if self.loop_task is not None else []), self.posture_task]
         self.limits = [mink.ConfigurationLimit(m)]
+        self.constraints = [mink.DofFreezingTask(m, dof_indices=[int(i) for i in kin.held_dofs])] \
+            if kin.held_dofs.size else None
         self.standing = self._standing_pose()
         self.posture_task.set_target(self.standing)
         d = kin.forward(self.standing)
@@ -208,7 +213,8 @@ class Retargeter:
             if it == limit:
                 break
             try:
-                v = mink.solve_ik(conf, self.tasks, 1.0, cfg.solver, damping=cfg.damping, limits=self.limits)
+                v = mink.solve_ik(conf, self.tasks, 1.0, cfg.solver, damping=cfg.damping, limits=self.limits,
+                                  constraints=self.constraints)
             except mink.NoSolutionFound:
                 break  # keep the last configuration; its residuals tell the verdict
             conf.integrate_inplace(v, 1.0)

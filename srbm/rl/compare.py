@@ -53,7 +53,8 @@ def run_name(arm: str, seed: int) -> str:
 
 def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int = 250,
               fraction: float = 0.98, consecutive: int = 3, survival: float = 0.95,
-              eval_consecutive: int = 2, baseline: str | None = None) -> dict[str, Any]:
+              eval_consecutive: int = 2, baseline: str | None = None,
+              title: str = "Mean training episode length (paper fig. 7)") -> dict[str, Any]:
     """``curves.csv``, ``fig7.png`` and the summary dict from the runs under ``root``; with the
     evaluation criterion (:mod:`srbm.rl.stability`, each run's ``stability.csv``) beside the
     training curve's."""
@@ -131,7 +132,7 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     result["report"] = _report(result)
     from srbm.viz.learning_curves import plot_learning_curves
 
-    plot_learning_curves(root / "fig7.png", curves, means, result, episode_steps)
+    plot_learning_curves(root / "fig7.png", curves, means, result, episode_steps, title=title)
     result["curves"] = str(root / "curves.csv")
     result["figure"] = str(root / "fig7.png")
     return result

@@ -174,24 +174,45 @@ def policy_models(state: dict[str, Any]) -> Models:
 
     from srbm.rl.models import make_models
 
-    spec = Bounded(low=-1.0, high=1.0, shape=(10,), dtype=torch.float32)
+    from srbm.rl.resume import with_declared_defaults
+    from srbm.robot_model import env_robot_model
+
+    env = with_declared_defaults({"env": dict(((state.get("config") or {}).get("env") or {}))})["env"]
+    actions = env_robot_model(env.get("robot"), None).num_motors    # one per motor of the robot it drove
+    spec = Bounded(low=-1.0, high=1.0, shape=(actions,), dtype=torch.float32)
     models = make_models(state["model_config"], int(state["obs_dim"]), spec)
     models.load_state_dict(state["models"])
     return models
 
 
 def policy_env_config(env_cfg, state: dict[str, Any]):
-    """A copy of ``env_cfg`` (a mapping, of the same kind) with the policy's action interface
-    (``env.pd``: gains, action scale and centre) taken from its checkpoint: a policy's actions
-    mean what they meant in training."""
-    saved = ((state.get("config") or {}).get("env") or {}).get("pd")
+    """A copy of ``env_cfg`` (a mapping, of the same kind) with the policy's interface taken from
+    its checkpoint: its action interface (``env.pd``: gains, action scale and centre) and its
+    observation (``env.observation.terms``), so that a policy's inputs and actions mean what they
+    meant in training. The robot must be the one it was trained on (a ConfigError otherwise)."""
+    from srbm.errors import ConfigError
+    from srbm.rl.resume import with_declared_defaults
+    from srbm.robot_model import env_robot_model
+
+    saved_env = with_declared_defaults({"env": dict(((state.get("config") or {}).get("env") or {}))})["env"]
+    trained_on = env_robot_model(saved_env.get("robot"), None).name
+    running = env_robot_model(env_cfg.get("robot"), env_cfg.get("name")).name
+    if trained_on != running:
+        raise ConfigError(f"the policy was trained on the {trained_on}, this env is the {running}'s: "
+                          f"evaluate it with robot={trained_on}")
     env = copy.deepcopy(env_cfg)
+    saved = saved_env.get("pd")
     if saved:
         if env.get("pd") is None:
             env["pd"] = {}
         pd = env["pd"]
         for key, value in saved.items():   # the checkpoint's values replace the command's, key by key
             pd[key] = copy.deepcopy(value)
+    terms = (saved_env.get("observation") or {}).get("terms")
+    if terms:
+        if env.get("observation") is None:
+            env["observation"] = {}
+        env["observation"]["terms"] = copy.deepcopy(terms)
     return env
 
 

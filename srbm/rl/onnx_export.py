@@ -11,7 +11,7 @@ input / output          shape                       meaning
                                                     the normaliser's mean, variance and clip)
 ``h``, ``c``            (layers, N, hidden) float32  the actor LSTM's state (zeros at an episode's
                                                     start); absent for a feed-forward actor
-``action``              (N, 10) float32             the deterministic action in [-1, 1] units
+``action``              (N, motors) float32         the deterministic action in [-1, 1] units
                                                     (the distribution's mean, or its tanh), before
                                                     the env's clip
 ``h_next``, ``c_next``  (layers, N, hidden)         the state to feed back at the next step

@@ -18,6 +18,8 @@ from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
 
 RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "termination", "reference.library",
                      "train.ablate_terms")
+# what a policy's observations and actions mean: a fine-tuning run (train.init_from) keeps them
+POLICY_INTERFACE = ("env.robot.name", "env.robot.motors", "env.observation.terms", "env.pd")
 
 
 def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
@@ -30,7 +32,7 @@ def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
             tree = tree[part]
         return tree
 
-    saved, current = _with_env_defaults(saved), _with_declared_defaults(current)
+    saved, current = _with_env_defaults(saved), with_declared_defaults(current)
     out = []
     for key in keys:
         a, b = get(saved, key), get(current, key)
@@ -55,10 +57,10 @@ def _with_env_defaults(saved: dict[str, Any]) -> dict[str, Any]:
             return {**defaults, **{k: fill(defaults.get(k), v) for k, v in given.items()}}
         return given
 
-    return _with_declared_defaults({**saved, "env": fill(dataclasses.asdict(EnvConfig()), env)})
+    return with_declared_defaults({**saved, "env": fill(dataclasses.asdict(EnvConfig()), env)})
 
 
-def _with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:
+def with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` with what the environment takes when a setting is absent written out: the
     default robot's description for ``env.robot`` None, the paper's observation for empty
     ``env.observation.terms`` (checkpoints from before robots and observations were declared,
@@ -107,15 +109,16 @@ def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int,
                  config: dict[str, Any]) -> tuple[Path, dict[str, Any]]:
     """``(file, state)`` of the checkpoint or published policy at ``path`` whose networks start a
     fine-tuning run (``train.init_from``): the networks must fit (``train.model`` and the
-    observation size) and the actions mean the same (``env.pd``: gains, scale, centre); the
+    observation size), its inputs and actions mean the same (:data:`POLICY_INTERFACE`: the robot,
+    the observation terms, ``env.pd``'s gains, scale and centre); the
     reward, commands, randomization and terminations may differ from its own."""
     file, state = _load_with_networks(path, model_config, prefix="train.init_from: ")
     saved_obs = state.get("obs_dim")
     if saved_obs is not None and int(saved_obs) != int(obs_dim):
         raise ConfigError(f"train.init_from: the checkpoint's policy observes {saved_obs} values, "
                           f"this environment {obs_dim} ({file})")
-    differ = resume_mismatches(state.get("config") or {}, config, keys=("env.pd",))
+    differ = resume_mismatches(state.get("config") or {}, config, keys=POLICY_INTERFACE)
     if differ:
-        raise ConfigError(f"train.init_from: the policy's actions meant another env.pd ({'; '.join(differ)}); "
+        raise ConfigError(f"train.init_from: the policy's inputs or actions meant another env ({'; '.join(differ)}); "
                           f"pass the checkpoint's values ({file})")
     return file, state

@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from srbm.errors import ConfigError
+from srbm.errors import ConfigError, SrbmError
 from srbm.rl.ablation import ablate
 from srbm.rl import stability
 from srbm.rl.checkpoint import CHECKPOINT, CHECKPOINT_FORMAT, published_state, save_checkpoint
@@ -84,6 +84,18 @@ def sizes(tcfg) -> tuple[int, int, int]:
     return n, steps, n * steps
 
 
+
+def build_checked(factory):
+    """The first env of a run, with a bad setting in its configs (a ValueError, TypeError or
+    KeyError of a term, a gain list, a solver name) turned into a one-line ConfigError."""
+    try:
+        return factory(num_envs=1, seed=0, seed_torch=False)
+    except SrbmError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        raise ConfigError(f"the environment: {message}") from None
+
 class Trainer:
     def __init__(self, run: RLRun, out_dir: Path, provider) -> None:
         if not isinstance(run, RLRun):
@@ -102,7 +114,7 @@ class Trainer:
         self.reward_cfg = ablate(run.reward or {}, self.tcfg.ablate_terms)
         self.model_cfg = dataclasses.asdict(self.tcfg.model)
         self.factory = self._factory(run.env, run.randomization)
-        probe = self.factory(num_envs=1, seed=0, seed_torch=False)
+        probe = build_checked(self.factory)
         try:
             self.obs_dim = int(probe.observation_spec["observation"].shape[-1])
             self.action_spec = probe.action_spec_unbatched

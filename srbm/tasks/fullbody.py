@@ -45,6 +45,7 @@ class FullBodyStep:
         motion = self.retargeter.run(tr, initial_qpos=None if self.last_qpos is None else self.last_qpos)
         self.last_qpos = motion.qpos[0]
         full = motion.attach(tr)
+        full.meta = {**(full.meta or {}), "robot": self.robot.name}   # which robot the qpos is of (replay draws it)
         return full, kinematics_verdict(motion, full, self.model, self.settings.tolerances, self.robot)
 
 

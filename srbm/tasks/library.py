@@ -70,8 +70,10 @@ def identity(cfg: DictConfig, values) -> dict:
     ident = {"maneuver": OmegaConf.to_container(cfg.maneuver, resolve=True),
              "parameter": cfg.library.parameter, "values": list(values),
              "constraints": OmegaConf.to_container(cfg.constraints, resolve=True),
+             # robot.limits (the numbers of the beyond-the-paper terms) enter through the constraints
+             # and maneuver blocks they fill, so libraries built before they moved there still resume
              "robot": {k: v for k, v in OmegaConf.to_container(cfg.robot, resolve=True).items()
-                       if k not in ("mjcf", "model")}}
+                       if k not in ("mjcf", "model", "limits")}}
     # the full-body description: only when not the default robot's, so libraries built before still resume
     model = (OmegaConf.to_container(cfg.robot, resolve=True) or {}).get("model")
     if model is not None and RobotModel.from_plain(model).to_plain() != default_robot_model().to_plain():

@@ -53,5 +53,8 @@ def rl_provider(cfg: DictConfig, run: RLRun):
         raise ConfigError(f"env.pd.centre={centre} offsets actions from the reference's joint angles, but the "
                           f"library at {cfg.reference.dir} has no full-body states; rebuild it with `python -m srbm "
                           f"library={cfg.reference.library} library.overwrite=true` or pass env.pd.centre=standing")
-    checks.check_command_range(run.env, provider.speed_range, str(cfg.reference.get("library") or cfg.reference.dir))
+    library_name = str(cfg.reference.get("library") or cfg.reference.dir)
+    checks.check_command_range(run.env, provider.speed_range, library_name)
+    if cfg.get("task") == "train":
+        checks.check_eval_speeds(run.train.eval, provider.speed_range, library_name)
     return provider

@@ -34,7 +34,8 @@ class LegLength:
     """‖p_c − p_f‖ ≤ L_max for every stance foot at every knot (squared, smooth).
 
     ``min`` (beyond the paper, None = off): also ‖p_c − p_f‖ ≥ L_min, the shortest CoM-to-foot
-    distance Cassie's legs reach (measured by the full-body retargeting, conf/constraints/leg_length.yaml).
+    distance the robot's legs reach (measured by the full-body retargeting: conf/robot/<name>.yaml
+    ``limits.leg_length_min``).
     """
 
     max: float
@@ -186,7 +187,7 @@ def _check_hip(term: str, hip) -> None:
 @register("leg_workspace")
 @dataclass
 class LegWorkspace:
-    """Beyond the paper: each stance foot inside the reach of Cassie's hip, in the body frame.
+    """Beyond the paper: each stance foot inside the reach of the robot's hip, in the body frame.
 
     With r = Rᵀ(p_f − p_c) − h the body-frame vector from the hip (h = ``hip``: the hip-roll
     joint relative to the CoM, (x, y, z) of the left hip; the right one mirrored in y),
@@ -198,8 +199,8 @@ class LegWorkspace:
     * a crouched leg cannot reach forward (hip pitch and knee at their limits): the foot is
       ahead of the hip by at most ``forward_slope (d − forward_depth)``.
 
-    Every row is linear in r. The numbers come from the full-body retargeting
-    (conf/constraints/leg_workspace.yaml says how they were measured).
+    Every row is linear in r. The numbers are the robot's (conf/robot/<name>.yaml ``limits:``,
+    measured with the full-body retargeting; its comments say how).
     """
 
     hip: list[float]
@@ -246,7 +247,8 @@ class HipRollTorque:
     joint carries the moment of the foot's ground force about its axis (the body x axis
     through the hip): τ = (r × Rᵀ F)_x with r the body-frame hip-to-foot vector (``hip`` as in
     :class:`LegWorkspace`). ``|τ| ≤ max_nm`` -- a lateral GRF on a long leg (a spin jump's
-    twisting push-off) is what loads it.
+    twisting push-off) is what loads it. Where a hip-yaw joint comes before the roll (the H1),
+    the roll axis turns with the yaw and the body-x moment is an approximation of it.
     """
 
     hip: list[float]
@@ -288,11 +290,17 @@ class MotorTorque:
 
     fit: dict[str, Any]
     max_ratio: float = 0.9
-    motors: Optional[list[str]] = None
+    # a list of names or None; typed Any because OmegaConf 2.3 resolves an interpolation merged into
+    # an Optional[list] field whose default is None at once (the YAML reads ${robot.limits.torque_motors},
+    # which does not exist yet while the constraints are composed): checked here instead
+    motors: Any = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_ratio) and 0 < self.max_ratio <= 1.5):
             raise ValueError(f"constraints.motor_torque.max_ratio={self.max_ratio!r} must be in (0, 1.5]")
+        if self.motors is not None and not (isinstance(self.motors, (list, tuple))
+                                            and all(isinstance(m, str) for m in self.motors)):
+            raise ValueError(f"constraints.motor_torque.motors={self.motors!r} must be a list of motor names or null")
         fit = self.leg_fit()
         unknown = [m for m in (self.motors or []) if m not in fit.motors]
         if unknown:

@@ -7,7 +7,9 @@ from pathlib import Path
 
 COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:red", "tab:purple", "tab:brown")
 
-def plot_learning_curves(path: Path, curves, means, result, episode_steps: int) -> None:
+
+def plot_learning_curves(path: Path, curves, means, result, episode_steps: int,
+                         title: str = "Mean training episode length (paper fig. 7)") -> None:
     """Left: the paper's view (0 to the 250-step maximum). Right: the same curves zoomed to their
     own range, so that arms far below the maximum can still be told apart. ``curves``: arm ->
     seed -> columns of its metrics.csv; ``means``: arm -> (env_steps, mean length over seeds);
@@ -41,7 +43,7 @@ def plot_learning_curves(path: Path, curves, means, result, episode_steps: int) 
     full.axhline(episode_steps, color="0.4", linestyle="--", linewidth=1.0, label=f"maximum ({episode_steps})")
     full.set_ylim(0, episode_steps * 1.08)
     full.set_ylabel("mean episode length [steps]")
-    full.set_title("Mean training episode length (paper fig. 7)", fontsize=10)
+    full.set_title(title, fontsize=10)
     full.legend(loc="upper left", fontsize=8)
     zoom.set_title("the same, zoomed to the curves", fontsize=10)
     fig.tight_layout()

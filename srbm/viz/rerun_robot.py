@@ -222,19 +222,21 @@ def _scene_from_file(path: str) -> RobotScene:
 
 
 def robot_scene(robot=None) -> RobotScene:
-    """A :class:`RobotScene` from a scene, an ``MjModel``, an MJCF path, or (None) the model the
-    rest of the package uses (:func:`srbm.robot_model.resolve_mjcf`: ``$SRBM_CASSIE_MJCF``,
-    else MuJoCo Menagerie). Scenes of files are cached."""
-    from srbm.robot_model import load_model, resolve_mjcf
+    """A :class:`RobotScene` from a scene, an ``MjModel``, an MJCF path, a robot description
+    (:class:`srbm.robot_model.RobotModel`: its model file, found as the rest of the package finds
+    it, :func:`srbm.robot_model.resolve_mjcf`), or None (the default robot's). Scenes of files
+    are cached."""
+    from srbm.robot_model import RobotModel, load_model, resolve_mjcf
 
     if isinstance(robot, RobotScene):
         return robot
-    if robot is not None and not isinstance(robot, (str, os.PathLike)):
+    description = robot if isinstance(robot, RobotModel) else None
+    if robot is not None and description is None and not isinstance(robot, (str, os.PathLike)):
         return RobotScene(robot)  # an MjModel
-    path = resolve_mjcf(robot)
+    path = resolve_mjcf(None, description) if description is not None else resolve_mjcf(robot)
     if path is not None:
         return _scene_from_file(str(Path(path).resolve()))
-    return RobotScene(load_model(None))
+    return RobotScene(load_model(None, description))
 
 
 def robot_scene_or_none(robot=None) -> RobotScene | None:

@@ -304,7 +304,17 @@ def _scene_for(robot, traj: Trajectory):
     """The robot scene to draw ``traj``'s qpos with, or None (said on stderr) when the model
     was looked up (``robot=None``) and is missing or does not fit; a model the caller gave
     must fit (a wrong qpos is then a one-line ValueError)."""
-    scene = robot_scene_or_none(robot)
+    if robot is None and (traj.meta or {}).get("robot"):      # the robot the trajectory was retargeted to
+        from srbm.errors import ConfigError
+        from srbm.robot_model import default_robot_model
+
+        try:
+            scene = robot_scene_or_none(default_robot_model(str(traj.meta["robot"])))
+        except ConfigError as exc:                            # a robot this checkout does not describe
+            print(f"srbm: the recording shows no robot: {exc}", file=sys.stderr)
+            return None
+    else:
+        scene = robot_scene_or_none(robot)
     width = knot_qpos(traj).shape[1]
     if robot is None and scene is not None and scene.nq != width:
         print(f"srbm: the recording shows no robot: the trajectory's qpos has {width} entries, "

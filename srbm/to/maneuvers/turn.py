@@ -30,15 +30,13 @@ class Turn(SteppingSegment):
         start_tol_deg: float = 3.0          # q(i,1) within this of the start heading
         turn_tol_deg: float = 3.0           # θ_turn of q(F,N) from q_turn
         # Ours, beyond the paper: min_height ≤ p_z ≤ max_height at every knot of the turn (m;
-        # None = that side off). The paper asks only p_z(F,N) = p_z(1,1), and ∫|F|² rewards
-        # short legs, so the turn crouched at its ends (CoM 0.33 m at 0.1-2.0 m/s, legs on
-        # L_min) where a turn entered from running should be near running height (run_speeds:
-        # 0.88-0.995 m). min 0.72: with 0.68-0.70 the 3.5 m/s turn needs 1.03-1.05x the knee's
-        # torque, with 0.75-0.85 1.2-1.6x (measured), so the ends sit below running height.
-        # max 0.92: a CoM at 0.97 m, legs vertical at L_max at lift-off, is beyond Cassie's
-        # reach (CoM missed by 6-14 mm at the step changes of slow turns).
-        min_height: Optional[float] = 0.72
-        max_height: Optional[float] = 0.92
+        # None = that side off, the schema's default: the paper's turn). The paper asks only
+        # p_z(F,N) = p_z(1,1), and ∫|F|² rewards short legs, so the turn crouches at its ends.
+        # The band is the robot's (conf/robot/<name>.yaml `limits: turn_min_height,
+        # turn_max_height`, with its measurements); conf/maneuver/turn.yaml and the segments of
+        # conf/maneuver/turn_then_turn.yaml read it from there.
+        min_height: Optional[float] = None
+        max_height: Optional[float] = None
 
     def headings(self, params, h0) -> list:
         steps = int(self.opt("steps"))

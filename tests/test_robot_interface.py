@@ -1,0 +1,75 @@
+"""Which robot an env, a term and a policy are of (issue 27): term params that name robot parts
+(``robot.fall_bodies``) are looked up in the env's own description, an env config written by
+hand gets the robot its ``env.name`` names, and a policy runs only on the robot, the observation
+and the actions it was trained with."""
+
+from __future__ import annotations
+
+import pytest
+
+from srbm.env.rewards import RewardManager
+from srbm.env.terminations import TerminationManager, default_config
+from srbm.errors import ConfigError
+from srbm.robot_model import default_robot_model, env_robot_model, robot_model_of
+
+
+def test_term_params_name_the_robot_s_parts():
+    cassie, h1 = default_robot_model("cassie"), default_robot_model("h1")
+    cfg = default_config()                      # detached from any composed robot
+    assert cfg["terms"]["fallen"]["params"]["bodies"] == "robot.fall_bodies"
+    for robot in (cassie, h1):
+        fallen = next(t for t in TerminationManager(cfg, robot).terms if t.name == "fallen")
+        assert fallen.params["bodies"] == robot.fall_bodies
+    assert cassie.fall_bodies != h1.fall_bodies
+    reward = {"terms": {"hip_yaw": {"func": "joint_velocity", "weight": 1.0,
+                                    "params": {"joints": "robot.joint_groups.hip_yaw"}}}}
+    assert RewardManager(reward, h1).terms[0].params["joints"] == ["left_hip_yaw_joint", "right_hip_yaw_joint"]
+    assert RewardManager(reward).terms[0].params["joints"] == cassie.joint_groups["hip_yaw"]   # None: the default
+    typo = {"terms": {"hip_yaw": {**reward["terms"]["hip_yaw"], "params": {"joints": "robot.joint_groups.hip_yow"}}}}
+    with pytest.raises(ConfigError, match=r"reward term 'hip_yaw' params.joints: robot.joint_groups.hip_yow: "
+                                          r"the h1 description has no such part \(robot.model.joint_groups: hip_roll, hip_yaw\)"):
+        RewardManager(typo, h1)
+
+
+def test_an_env_config_without_a_robot_gets_the_one_its_name_names():
+    assert env_robot_model(None, "h1").name == "h1"
+    assert env_robot_model(None, None).name == "cassie"
+    assert env_robot_model(None, "cassie_rough").name == "cassie"        # a name that is no robot's
+    h1 = default_robot_model("h1").to_plain()
+    assert env_robot_model(h1, "h1").name == "h1" and env_robot_model(h1, None).name == "h1"
+    with pytest.raises(ConfigError, match="env.name=cassie is the cassie's env, but env.robot describes the h1"):
+        env_robot_model(h1, "cassie")
+
+
+def test_a_robot_without_a_description_cannot_be_retargeted():
+    with pytest.raises(ConfigError, match="robot.model is null.*fullbody.enabled=false"):
+        robot_model_of({"mass": 30.0, "model": None})
+    assert robot_model_of({"model": default_robot_model("h1").to_plain()}).name == "h1"
+
+
+def test_a_policy_keeps_its_robot_observation_and_actions():
+    from srbm.rl.evaluate import policy_env_config
+
+    h1 = default_robot_model("h1").to_plain()
+    terms = {"clock": {"func": "clock", "params": {}}}
+    state = {"config": {"env": {"name": "h1", "robot": h1, "pd": {"kp": [1.0] * 5},
+                                "observation": {"terms": terms}}}}
+    env = policy_env_config({"name": "h1", "robot": h1, "pd": {"kp": [9.0] * 5, "centre": "standing"},
+                             "observation": {"terms": {"other": {}}, "foot_point": [0, 0, -0.07]}}, state)
+    assert env["pd"] == {"kp": [1.0] * 5, "centre": "standing"}
+    assert env["observation"] == {"terms": terms, "foot_point": [0, 0, -0.07]}
+    with pytest.raises(ConfigError, match="trained on the h1, this env is the cassie's: evaluate it with robot=h1"):
+        policy_env_config({"name": "cassie", "robot": None}, state)
+    old = {"config": {"env": {"pd": {"kp": [1.0] * 5}}}}       # a checkpoint from before robots were declared
+    with pytest.raises(ConfigError, match="trained on the cassie, this env is the h1's"):
+        policy_env_config({"name": "h1", "robot": h1}, old)
+
+
+def test_a_training_s_evaluation_speeds_are_checked_before_it_runs():
+    from srbm.checks import check_eval_speeds
+
+    check_eval_speeds({"every": 10, "speeds": [1.0, 2.0, 2.6]}, (0.1, 2.6), "run_speeds")
+    check_eval_speeds({"every": -1, "speeds": [3.0]}, (0.1, 2.6), "run_speeds")   # no evaluation: no check
+    with pytest.raises(ConfigError, match=r"train.eval.speeds has 3 m/s, outside the run_speeds library's range "
+                                          r"\[0.1, 2.6\] m/s"):
+        check_eval_speeds({"every": 10, "speeds": [1.0, 3.0]}, (0.1, 2.6), "run_speeds")
