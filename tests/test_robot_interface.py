@@ -73,3 +73,23 @@ def test_a_training_s_evaluation_speeds_are_checked_before_it_runs():
     with pytest.raises(ConfigError, match=r"train.eval.speeds has 3 m/s, outside the run_speeds library's range "
                                           r"\[0.1, 2.6\] m/s"):
         check_eval_speeds({"every": 10, "speeds": [1.0, 3.0]}, (0.1, 2.6), "run_speeds")
+
+
+def test_a_checkpoint_saved_with_part_lists_resumes_under_named_parts():
+    """Checkpoints from before the terms named robot parts hold the lists themselves: resuming one
+    under today's YAMLs (``robot.fall_bodies``) finds nothing changed; another robot's lists do."""
+    from srbm.rl.resume import resume_mismatches
+
+    cassie = default_robot_model("cassie")
+    named = {"env": {"robot": cassie.to_plain()},
+             "termination": {"terms": {"fallen": {"func": "fall_contact", "params": {"bodies": "robot.fall_bodies"}}}},
+             "reward": {"terms": {"hip_roll": {"func": "joint_velocity",
+                                               "params": {"joints": "robot.joint_groups.hip_roll", "scale": 1.0}}}}}
+    saved = {"env": {},
+             "termination": {"terms": {"fallen": {"func": "fall_contact", "params": {"bodies": cassie.fall_bodies}}}},
+             "reward": {"terms": {"hip_roll": {"func": "joint_velocity",
+                                               "params": {"joints": cassie.joint_groups["hip_roll"], "scale": 1.0}}}}}
+    keys = ("reward", "termination")
+    assert resume_mismatches(saved, named, keys) == []
+    other = {**saved, "termination": {"terms": {"fallen": {"func": "fall_contact", "params": {"bodies": ["x"]}}}}}
+    assert resume_mismatches(other, named, keys) == ["termination.terms"]

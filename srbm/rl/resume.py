@@ -78,7 +78,32 @@ def with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:
         from srbm.env.observations import PAPER_LAYOUT, declared_terms
 
         env["observation"] = {**observation, "terms": declared_terms(PAPER_LAYOUT)}
-    return {**config, "env": env}
+    return _with_robot_parts({**config, "env": env})
+
+
+TERM_GROUPS = ("reward", "termination", "randomization")   # the groups whose term params may name robot parts
+
+
+def _with_robot_parts(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` with every term param that names a robot part (``robot.fall_bodies``) replaced by
+    the part in ``env.robot``, as the env builds it: a checkpoint saved with the lists (before
+    the terms named parts) and a config that names them compare equal when they mean the same."""
+    from srbm.env.manager import robot_part
+
+    robot = (config.get("env") or {}).get("robot")
+    out = dict(config)
+    for group in TERM_GROUPS:
+        cfg = config.get(group)
+        if not isinstance(cfg, dict) or not isinstance(cfg.get("terms"), dict):
+            continue
+        terms = {}
+        for name, term in cfg["terms"].items():
+            if isinstance(term, dict) and isinstance(term.get("params"), dict):
+                params = {k: robot_part(v, robot, f"{group}.terms.{name}.params.{k}") for k, v in term["params"].items()}
+                term = {**term, "params": params}
+            terms[name] = term
+        out[group] = {**cfg, "terms": terms}
+    return out
 
 
 def _load_with_networks(path: str | Path, model_config: dict[str, Any], prefix: str = "") -> tuple[Path, dict[str, Any]]:
