@@ -11,7 +11,7 @@ defaults:
       - angular_velocity
       - footstep
       - mode_duration
-      - leg_workspace        # beyond the paper: Cassie's hip reach, body frame (its YAML says why on)
+      - leg_workspace        # beyond the paper: the robot's hip reach, body frame (robot.limits; its YAML says why on)
       - hip_roll_torque      # beyond the paper: hip-roll motor vs the GRF's moment (its YAML says why on)
       - motor_torque         # beyond the paper: every leg motor vs the GRF, through the leg's statics (its YAML says why on)
   - objective: force_squared_integral   # the paper's ∫(|F|²+|M|²)dt | force_squared_per_time | force_squared_per_distance
@@ -23,7 +23,7 @@ defaults:
   - randomization: paper      # paper | none
   - train: ppo                # PPO / LSTM policy (task=train | eval | compare)
   - robustness: default       # task=robustness: scenarios x speeds (conf/robustness/)
-  - robot: cassie              # last: a robot's file may override the groups above (conf/robot/h1.yaml: constraints, env)
+  - robot: cassie              # last: a robot's file may override the groups above (conf/robot/h1.yaml: env)
   - _self_
   - optional library: null   # library=run_speeds | turn_speeds | spin_heights (sets task=library)
 

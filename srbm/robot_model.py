@@ -130,13 +130,6 @@ def robot_yaml(name: str) -> Path:
     return CONF_ROBOT_DIR / f"{name}.yaml"
 
 
-def known_robots() -> list[str]:
-    """The robots with a description: ``conf/robot/<name>.yaml`` files with a ``model`` block."""
-    from omegaconf import OmegaConf
-
-    return sorted(p.stem for p in CONF_ROBOT_DIR.glob("*.yaml") if OmegaConf.load(p).get("model") is not None)
-
-
 def env_robot_model(robot: Mapping[str, Any] | "RobotModel" | None, env_name: str | None) -> "RobotModel":
     """The description an env runs: ``env.robot``, or, when that is None (an env config written
     by hand), the robot ``env.name`` names (conf/env/h1.yaml: ``name: h1``) or else the default

@@ -93,3 +93,27 @@ def test_a_checkpoint_saved_with_part_lists_resumes_under_named_parts():
     assert resume_mismatches(saved, named, keys) == []
     other = {**saved, "termination": {"terms": {"fallen": {"func": "fall_contact", "params": {"bodies": ["x"]}}}}}
     assert resume_mismatches(other, named, keys) == ["termination.terms"]
+
+
+@pytest.mark.parametrize("robot", ["cassie", "h1"])
+def test_a_checkpoint_from_before_the_pd_loop_moved_resumes(robot):
+    """A run saved between the robot descriptions (cdffd88) and the PD loop's move into them
+    holds ``env.robot`` without ``pd`` and its terms' part lists: over every setting a resume
+    compares, it matches today's composed config; a changed gain does not."""
+    import copy
+
+    from srbm.config import compose
+    from srbm.rl.resume import RESUME_MUST_MATCH, resume_mismatches
+    from srbm.tasks.rl_config import rl_run
+
+    current = rl_run(compose([f"robot={robot}", "task=train"])).config
+    description = default_robot_model(robot)
+    saved = copy.deepcopy(current)
+    saved["env"]["robot"].pop("pd")
+    saved["termination"]["terms"]["fallen"]["params"]["bodies"] = description.fall_bodies
+    for group in ("hip_roll", "hip_yaw"):
+        saved["reward"]["terms"][group]["params"]["joints"] = description.joint_groups[group]
+    assert current["termination"]["terms"]["fallen"]["params"]["bodies"] == "robot.fall_bodies"
+    assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == []
+    saved["env"]["pd"]["kp"] = [1.0] * 5
+    assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == ["env.pd"]

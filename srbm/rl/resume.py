@@ -61,18 +61,20 @@ def _with_env_defaults(saved: dict[str, Any]) -> dict[str, Any]:
 
 
 def with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:
-    """``config`` with what the environment takes when a setting is absent written out: the
-    default robot's description for ``env.robot`` None, the paper's observation for empty
-    ``env.observation.terms`` (checkpoints from before robots and observations were declared,
-    or a config composed without them: what such a run used)."""
+    """``config`` with what the environment takes when a setting is absent written out: for
+    ``env.robot`` None the description the env would run (the robot ``env.name`` names, else the
+    default's), the paper's observation for empty ``env.observation.terms`` (checkpoints from
+    before robots and observations were declared, or a config composed without them: what such a
+    run used). ``env.robot`` is written on today's schema without its ``pd``: a description saved
+    before it held the PD loop compares equal, and the loop the env ran is ``env.pd``'s."""
     env = config.get("env")
     if not isinstance(env, dict):
         return config
     env = dict(env)
-    if env.get("robot") is None:
-        from srbm.robot_model import default_robot_model
+    from srbm.robot_model import env_robot_model
 
-        env["robot"] = default_robot_model().to_plain()
+    described = env_robot_model(env.get("robot"), env.get("name")).to_plain()
+    env["robot"] = {k: v for k, v in described.items() if k != "pd"}
     observation = env.get("observation")
     if isinstance(observation, dict) and not observation.get("terms"):
         from srbm.env.observations import PAPER_LAYOUT, declared_terms

@@ -106,12 +106,13 @@ def check_variants(base: Mapping[str, Any] | None, found: list[dict[str, Any]],
     from omegaconf.errors import OmegaConfBaseException
 
     from srbm.env.schema import EnvConfig
+    from srbm.robot_model import env_robot_model
 
     for v in found:
         rand = scenario_randomization(base, v)
         try:
             check_randomization(rand)
-            RandomizationManager(rand)
+            RandomizationManager(rand, env_robot_model((env or {}).get("robot"), (env or {}).get("name")))
             OmegaConf.merge(OmegaConf.structured(EnvConfig), v["env"])
             check_env_events(OmegaConf.to_container(OmegaConf.merge(dict(env or {}), v["env"])), rand)
         except (TypeError, KeyError, ValueError, OmegaConfBaseException) as exc:
