@@ -88,7 +88,8 @@ def test_a_crafted_checkpoint_is_refused_without_running_its_code(tmp_path, comp
     code, _, err = run(compose, capsys, tmp_path / "eval", "task=eval", f"checkpoint={evil}",
                        f"reference.dir={tiny_library}", f"robot.mjcf={cassie_xml()}")
     assert code == 5 and len(error_lines(err)) == 1 and str(evil) in err
-    code, _, err = run(compose, capsys, tmp_path / "train", "task=train", f"resume={tmp_path}",
+    # (no evaluation: the tiny library serves none of train.eval.speeds, a config error checked first)
+    code, _, err = run(compose, capsys, tmp_path / "train", "task=train", f"resume={tmp_path}", "train.eval.every=-1",
                        f"reference.dir={tiny_library}", f"robot.mjcf={cassie_xml()}")
     assert code == 5
     assert not marker.exists()
