@@ -168,17 +168,23 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
     return results
 
 
+def trained_env(state: dict[str, Any]) -> dict[str, Any]:
+    """The env config a checkpoint was trained in, with what it predates written out
+    (:func:`srbm.rl.resume.with_declared_defaults`: its robot, its observation terms)."""
+    from srbm.rl.resume import with_declared_defaults
+
+    return with_declared_defaults({"env": dict(((state.get("config") or {}).get("env") or {}))})["env"]
+
+
 def policy_models(state: dict[str, Any]) -> Models:
     """The networks of a loaded checkpoint or published policy, built without an environment."""
     from torchrl.data import Bounded
 
     from srbm.rl.models import make_models
 
-    from srbm.rl.resume import with_declared_defaults
     from srbm.robot_model import env_robot_model
 
-    env = with_declared_defaults({"env": dict(((state.get("config") or {}).get("env") or {}))})["env"]
-    actions = env_robot_model(env.get("robot"), None).num_motors    # one per motor of the robot it drove
+    actions = env_robot_model(trained_env(state).get("robot"), None).num_motors   # one per motor of the robot it drove
     spec = Bounded(low=-1.0, high=1.0, shape=(actions,), dtype=torch.float32)
     models = make_models(state["model_config"], int(state["obs_dim"]), spec)
     models.load_state_dict(state["models"])
@@ -191,10 +197,9 @@ def policy_env_config(env_cfg, state: dict[str, Any]):
     observation (``env.observation.terms``), so that a policy's inputs and actions mean what they
     meant in training. The robot must be the one it was trained on (a ConfigError otherwise)."""
     from srbm.errors import ConfigError
-    from srbm.rl.resume import with_declared_defaults
     from srbm.robot_model import env_robot_model
 
-    saved_env = with_declared_defaults({"env": dict(((state.get("config") or {}).get("env") or {}))})["env"]
+    saved_env = trained_env(state)
     trained_on = env_robot_model(saved_env.get("robot"), None).name
     running = env_robot_model(env_cfg.get("robot"), env_cfg.get("name")).name
     if trained_on != running:
