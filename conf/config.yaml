@@ -16,8 +16,8 @@ defaults:
       - motor_torque         # beyond the paper: every leg motor vs the GRF, through the leg's statics (its YAML says why on)
   - objective: force_squared_integral   # the paper's ∫(|F|²+|M|²)dt | force_squared_per_time | force_squared_per_distance
   - solver: ipopt
-  - fullbody: cassie          # retarget every solved trajectory to Cassie, judge its feasibility
-  - env: cassie               # RL side (task=rollout | train | eval)
+  - fullbody: default         # retarget every solved trajectory onto the robot, judge its feasibility
+  - env: locomotion           # RL side (task=rollout | train | eval): the composed robot's env
   - reward: reference         # reference | reference_free
   - termination: roadrunner    # roadrunner | apex | lenient (conf/termination/)
   - randomization: paper      # paper | none

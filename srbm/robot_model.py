@@ -38,6 +38,13 @@ class RobotModelNotFound(FileProblem, RuntimeError):
     """No usable model file for the robot (one line naming where it was looked for)."""
 
 
+# description fields that only the environment reads, through settings of its own (env.pd,
+# env.init.noisy_joints), where a resume compares them: a library's identity and a resume's
+# env.robot leave them out, so that descriptions written before they held them compare equal
+READ_THROUGH_ENV = ("pd", "init_noise_joints")
+PD_KEYS = ("kp", "kd", "action_scale")   # robot.model.pd: the PD loop (srbm.env.schema.PDConfig reads them)
+
+
 @dataclass
 class RobotModel:
     """A robot's full-body description (``robot.model`` in ``conf/robot/<name>.yaml``).
@@ -58,15 +65,19 @@ class RobotModel:
     held_kp: float = 0.0
     held_kd: float = 0.0
     # the joint PD loop the policy's actions drive, {kp, kd, action_scale}: one value per motor,
-    # or per leg (the first half of the motors) mirrored; conf/env/<robot>.yaml's env.pd reads it
+    # or per leg (the first half of the motors) mirrored; conf/env/locomotion.yaml's env.pd reads it
     pd: dict[str, Any] = field(default_factory=dict)
+    # the joints the start states' joint noise perturbs (env.init.noisy_joints reads it): those
+    # outside the robot's closed loops, so that the loops stay closed
+    init_noise_joints: list[str] = field(default_factory=list)
     spring_joints: list[str] = field(default_factory=list)     # joints the retargeting holds at their springs' rest
     foot_bodies: list[str] = field(default_factory=list)       # (left, right)
     # bodies whose touching the floor is a fall (termination terms' fall_contact)
     fall_bodies: list[str] = field(default_factory=list)
     # named joint sets the reward terms refer to (e.g. hip_roll: the two hip-roll joints)
     joint_groups: dict[str, list[str]] = field(default_factory=dict)
-    foot_sites: list[str] = field(default_factory=list)        # (left, right): the SRBM's point feet
+    # (left, right): the SRBM's point feet, also the env's foot point (env.observation.foot_point)
+    foot_sites: list[str] = field(default_factory=list)
     # sites added to the model when it is loaded, name -> {body, pos}: feet for a model without
     # foot sites (the file itself is never edited)
     sites: dict[str, Any] = field(default_factory=dict)
@@ -103,6 +114,9 @@ class RobotModel:
                 raise ConfigError(f"robot.model.{key} needs two names (left, right), got {getattr(self, key)}")
         if not self.motors:
             raise ConfigError("robot.model.motors is empty: name the actuated joints in action order")
+        unknown = sorted(set(self.pd) - set(PD_KEYS))
+        if unknown:
+            raise ConfigError(f"robot.model.pd has no setting {unknown}: it takes {', '.join(PD_KEYS)}")
 
     @property
     def num_motors(self) -> int:
@@ -132,7 +146,7 @@ def robot_yaml(name: str) -> Path:
 
 def env_robot_model(robot: Mapping[str, Any] | "RobotModel" | None, env_name: str | None) -> "RobotModel":
     """The description an env runs: ``env.robot``, or, when that is None (an env config written
-    by hand), the robot ``env.name`` names (conf/env/h1.yaml: ``name: h1``) or else the default
+    by hand), the robot ``env.name`` names (conf/env/locomotion.yaml: the composed robot's name) or else the default
     robot. An ``env.name`` that names another robot than ``env.robot`` is a ConfigError."""
     named = env_name if env_name and robot_yaml(str(env_name)).is_file() else None
     if robot is None:

@@ -45,6 +45,14 @@ def build(cfg, provider, num_envs=2, seed=0, **kwargs):
 
 
 # ---------------------------------------------------------------------- configs and specs
+def test_a_reference_without_full_body_states_is_refused_a_reference_start(provider):
+    """The synthetic reference (like a library built with fullbody.enabled=false) has no full-body
+    states: the env refuses to start on it or centre actions on it, naming what to pass."""
+    for override in ("env.init.mode=reference", "env.init.mode=mixture", "env.pd.centre=reference"):
+        with pytest.raises(ValueError, match=f"{override}.* need a reference with full-body states"):
+            build(compose("reference", "none", [override]), provider)
+
+
 def test_configs_compose_and_typos_fail():
     from hydra.errors import ConfigCompositionException
 

@@ -44,7 +44,7 @@ def fullbody(compose):
     register_fullbody_schemas(ConfigStore.instance())   # the compose fixture registered the app's
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
-        cfg = hydra_compose(config_name="fullbody/cassie")
+        cfg = hydra_compose(config_name="fullbody/default")
     GlobalHydra.instance().clear()
     return fullbody_config(cfg.fullbody)
 

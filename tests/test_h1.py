@@ -90,7 +90,7 @@ def test_the_held_joints_hold_the_standing_pose(h1):
 
 
 def test_the_h1_environment_passes_torchrl_checks(tmp_path):
-    """robot=h1 selects the H1's env (its PD loop, conf/env/h1.yaml), reward and termination
+    """robot=h1 selects the H1's env (its PD loop, conf/env/locomotion.yaml), reward and termination
     terms on its own joints and bodies, references from its own library (run_speeds-h1): the
     env passes check_env_specs, observes 36 numbers (no passive joints) and acts on 10 motors."""
     from torchrl.envs.utils import check_env_specs
@@ -126,3 +126,35 @@ def test_the_h1_environment_passes_torchrl_checks(tmp_path):
     check_env_specs(env, seed=0)
     assert env.observation_spec["observation"].shape == (2, 36) and env.action_spec.shape == (2, 10)
     assert env.obs_slices["passive_joint_position"] == slice(33, 33)
+    # the robot's YAML alone: the foot point is its foot sites' offset, the start noise on its hips
+    assert cfg.env.observation.foot_point is None and cfg.env.init.noisy_joints == list(base.robot.init_noise_joints)
+    assert np.allclose(base.sim.foot_point, [0.0, 0.0, -0.070])
+    hips = [base.layout.joint_qpos[j] for j in ("left_hip_yaw_joint", "left_hip_roll_joint", "left_hip_pitch_joint",
+                                                 "right_hip_yaw_joint", "right_hip_roll_joint", "right_hip_pitch_joint")]
+    assert sorted(base._noisy_qpos.tolist()) == sorted(hips)
+
+
+def test_a_robot_without_limits_runs_the_papers_terms(compose):
+    """A new robot's YAML need not measure the beyond-the-paper numbers first: without
+    ``limits:`` (here the H1's dropped) the terms that read them are off, named in the solution,
+    and the spin jump (whose constraint set adds stance_yaw) still composes and converges."""
+    from omegaconf import OmegaConf
+
+    from srbm.tasks.maneuver_config import build_problem
+    from srbm.to.constraints import off_terms
+    from srbm.to.verify import assert_feasible
+
+    def plain(c):
+        return OmegaConf.to_container(c.constraints, resolve=True)
+
+    with_limits = compose("robot=h1", "maneuver=spin_jump", "height=1.2")
+    assert off_terms(plain(with_limits)) == []
+    cfg = compose("robot=h1", "robot.limits=null", "maneuver=spin_jump", "height=1.2")
+    off = {"leg_workspace", "hip_roll_torque", "motor_torque", "stance_yaw"}
+    assert set(off_terms(plain(cfg))) == off and cfg.constraints.leg_length.min is None
+    problem = build_problem(cfg)
+    assert off.isdisjoint(t.term_name for t in problem.terms) and "leg_cone" in {t.term_name for t in problem.terms}
+    result = problem.solve()
+    assert result.converged, result.status
+    assert_feasible(result.trajectory)
+    assert set(result.trajectory.meta["constraints_off"]) == off

@@ -19,9 +19,10 @@ import dataclasses
 import pytest
 import torch
 
+from env_fixtures import SYNTHETIC
 from conftest import cassie_xml
 
-from srbm.env.synthetic import SyntheticProvider
+from srbm.bench.synthetic_reference import SyntheticProvider
 
 ROBOTS, STEPS = 4, 60
 
@@ -32,7 +33,7 @@ def setup():
     from srbm.rl.collector import env_factory
     from srbm.rl.models import make_models
 
-    cfg = compose(["task=train", "randomization=paper"])
+    cfg = compose(["task=train", "randomization=paper", *SYNTHETIC])
     factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
                           cfg.train.model, termination_cfg=cfg.termination)
     probe = factory(num_envs=1, seed=0, seed_torch=False)

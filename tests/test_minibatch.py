@@ -8,9 +8,10 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from env_fixtures import SYNTHETIC
 from conftest import cassie_xml
 
-from srbm.env.synthetic import SyntheticProvider
+from srbm.bench.synthetic_reference import SyntheticProvider
 from srbm.rl.minibatch import hidden_keys, make_minibatches, trajectory_spans
 
 torch.set_num_threads(1)
@@ -38,7 +39,7 @@ def setup(compose):
     from srbm.rl.ppo_update import recurrent
 
     torch.manual_seed(0)
-    cfg = compose("task=train", "train.collector.kind=single")
+    cfg = compose("task=train", "train.collector.kind=single", *SYNTHETIC)
     factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
                           cfg.train.model, termination_cfg=cfg.termination)
     env = factory(num_envs=3, seed=1, seed_torch=False)

@@ -98,8 +98,10 @@ def test_a_checkpoint_saved_with_part_lists_resumes_under_named_parts():
 @pytest.mark.parametrize("robot", ["cassie", "h1"])
 def test_a_checkpoint_from_before_the_pd_loop_moved_resumes(robot):
     """A run saved between the robot descriptions (cdffd88) and the PD loop's move into them
-    holds ``env.robot`` without ``pd`` and its terms' part lists: over every setting a resume
-    compares, it matches today's composed config; a changed gain does not."""
+    holds ``env.robot`` without ``pd`` (nor ``init_noise_joints``), its terms' part lists and its
+    env's own foot point and noisy joints: over every setting a resume compares, it matches
+    today's composed config (which takes those from the description); a changed gain or foot
+    point does not."""
     import copy
 
     from srbm.config import compose
@@ -110,6 +112,10 @@ def test_a_checkpoint_from_before_the_pd_loop_moved_resumes(robot):
     description = default_robot_model(robot)
     saved = copy.deepcopy(current)
     saved["env"]["robot"].pop("pd")
+    saved["env"]["robot"].pop("init_noise_joints")
+    assert current["env"]["observation"]["foot_point"] is None
+    saved["env"]["observation"]["foot_point"] = {"cassie": [0.01965, 0.05375, 0.0], "h1": [0.0, 0.0, -0.070]}[robot]
+    assert current["env"]["init"]["noisy_joints"] == description.init_noise_joints and len(description.init_noise_joints) == 6
     saved["termination"]["terms"]["fallen"]["params"]["bodies"] = description.fall_bodies
     for group in ("hip_roll", "hip_yaw"):
         saved["reward"]["terms"][group]["params"]["joints"] = description.joint_groups[group]
@@ -117,3 +123,6 @@ def test_a_checkpoint_from_before_the_pd_loop_moved_resumes(robot):
     assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == []
     saved["env"]["pd"]["kp"] = [1.0] * 5
     assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == ["env.pd"]
+    saved["env"]["pd"] = copy.deepcopy(current["env"]["pd"])
+    saved["env"]["observation"]["foot_point"] = [0.0, 0.0, 0.0]
+    assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == ["env.observation"]

@@ -70,12 +70,19 @@ def test_both_backends_reach_the_same_verified_optimum(compose, maneuver):
 
 
 def test_library_builds_with_fatrop(compose, tmp_path):
-    from srbm.library import Library
-    from srbm.tasks.library import library_task
+    """The builder on plain data (srbm.library_build), without the task edge; full body off."""
+    from omegaconf import OmegaConf
 
-    cfg = compose("library=run_speeds", "library.values=[1.0,1.3,1.6]", "maneuver.knots=6", "solver=fatrop",
-                  f"library.dir={tmp_path / 'lib'}", "output.plots=false", "output.recording=false")
-    summary = library_task(cfg, tmp_path)
+    from srbm.library import Library
+    from srbm.library_build import LibraryBuild, build_library, library_identity, sweep_values
+
+    cfg = compose("library=run_speeds", "library.values=[1.0,1.3,1.6]", "maneuver.knots=6", "solver=fatrop")
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    values = sweep_values(plain["library"])
+    build = LibraryBuild(name="fatrop", parameter="speed", maneuver="run", values=values, directory=tmp_path / "lib",
+                         identity=library_identity(plain, values), config_yaml=OmegaConf.to_yaml(plain),
+                         durations=plain["library"]["durations"], plots=False, recording=False)
+    summary = build_library(build, build_problem(cfg), tmp_path)
     assert summary["converged"] == 3 and summary["failed_values"] == []
     lib = Library.load(tmp_path / "lib")
     for i, value in enumerate(lib.parameters):

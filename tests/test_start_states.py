@@ -80,7 +80,7 @@ def test_mixture_and_a_library_without_fullbody_states(library, tmp_path):
     env.reset()
     r0 = env._refs[0].at(float(env._t0[0]))
     np.testing.assert_allclose(env.sim.datas[0].qvel, r0["qvel"], atol=1e-9)
-    from srbm.env.synthetic import running_trajectory
+    from srbm.bench.synthetic_reference import running_trajectory
     from srbm.looped_reference import LoopedReference
 
     class NoFullBody:   # a provider of plain SRBM references (like a library built before retargeting)

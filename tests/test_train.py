@@ -19,6 +19,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from env_fixtures import SYNTHETIC
 from conftest import REPO, cassie_xml, run_cli
 
 from srbm.rl import schema
@@ -163,14 +164,14 @@ def test_recurrent_log_probs_and_gae_values_match_the_collected_steps(compose):
     values of the following steps."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    from srbm.env.synthetic import SyntheticProvider
+    from srbm.bench.synthetic_reference import SyntheticProvider
     from srbm.rl.collector import env_factory
     from srbm.rl.loss import make_loss
     from srbm.rl.models import make_models
     from srbm.rl.ppo_update import recurrent
 
     torch.manual_seed(0)
-    cfg = compose("task=train", _group("train", "ppo"))
+    cfg = compose("task=train", _group("train", "ppo"), *SYNTHETIC)
     factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
                           cfg.train.model)
     env = factory(num_envs=3, seed=1, seed_torch=False)
@@ -434,13 +435,13 @@ def test_eval_episodes_against_a_plain_loop(compose):
     speeds re-computed by a plain loop over the same seeded env; fields consistent."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-    from srbm.env.synthetic import SyntheticProvider
+    from srbm.bench.synthetic_reference import SyntheticProvider
     from srbm.rl.collector import env_factory
     from srbm.rl.eval_episodes import episode_env_configs, evaluate_episodes
     from srbm.rl.models import make_models
 
     torch.manual_seed(0)
-    cfg = compose("task=train", "randomization=paper")
+    cfg = compose("task=train", "randomization=paper", *SYNTHETIC)
     factory = env_factory(episode_env_configs(cfg.env, 2.0), cfg.reward, cfg.randomization, SyntheticProvider(),
                           str(cassie_xml()), cfg.train.model, termination_cfg=cfg.termination)
     env = factory(num_envs=1, seed=0, seed_torch=False)

@@ -17,9 +17,10 @@ import torch
 import torchrl.collectors  # noqa: F401  (its import-time warnings are TorchRL's, see above)
 import torchrl.weight_update  # noqa: F401
 
+from env_fixtures import SYNTHETIC
 from conftest import cassie_xml
 
-from srbm.env.synthetic import SyntheticProvider
+from srbm.bench.synthetic_reference import SyntheticProvider
 
 LOC = 0.25
 
@@ -39,7 +40,7 @@ def _factory_and_models(compose):
     from srbm.rl.models import make_models
 
     torch.manual_seed(0)
-    cfg = compose("task=train", "train.model.actor.kind=mlp", "train.model.critic.kind=mlp", "randomization=none")
+    cfg = compose("task=train", "train.model.actor.kind=mlp", "train.model.critic.kind=mlp", "randomization=none", *SYNTHETIC)
     factory = env_factory(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), str(cassie_xml()),
                           cfg.train.model, termination_cfg=cfg.termination)
     probe = factory(num_envs=1, seed=0, seed_torch=False)

@@ -182,7 +182,7 @@ def test_workspace_edges_are_reachable_and_the_joint_limits_are_not(compose, ret
     ("constraints.hip_roll_torque.max_nm=0", "max_nm"),
     ("constraints.motor_torque.max_ratio=0", "max_ratio"),
     ("constraints.motor_torque.motors=[left-elbow]", "left-elbow"),
-    ("constraints.motor_torque.fit.degree=3", "coefficients"),
+    ("robot.leg_torque.degree=3", "coefficients"),   # the fit motor_torque reads
     ("robot.leg_torque=null", "leg_torque"),
     ("maneuver=spin_jump constraints.stance_yaw.max_deg=90", "max_deg"),
 ])

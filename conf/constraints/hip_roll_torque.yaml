@@ -25,5 +25,5 @@ defaults:
   - _self_
 
 hip_roll_torque:
-  hip: ${robot.limits.hip}               # m, as leg_workspace.hip
-  max_nm: ${robot.limits.hip_roll_max_nm}
+  hip: ${oc.select:robot.limits.hip,null}               # m, as leg_workspace.hip
+  max_nm: ${oc.select:robot.limits.hip_roll_max_nm,null}   # a robot without `limits:`: off

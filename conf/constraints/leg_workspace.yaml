@@ -21,8 +21,8 @@ defaults:
   - _self_
 
 leg_workspace:
-  hip: ${robot.limits.hip}                       # m, left hip-roll joint from the CoM (body frame)
-  outward_deg: ${robot.limits.outward_deg}       # lateral lean away from the midline
-  inward_deg: ${robot.limits.inward_deg}         # toward the midline
-  forward_slope: ${robot.limits.forward_slope}   # m ahead per m of depth beyond forward_depth
-  forward_depth: ${robot.limits.forward_depth}   # m: a foot less deep than this below the hip cannot be ahead of it
+  hip: ${oc.select:robot.limits.hip,null}                # m, left hip-roll joint from the CoM (body frame)
+  outward_deg: ${oc.select:robot.limits.outward_deg,null}       # lateral lean away from the midline
+  inward_deg: ${oc.select:robot.limits.inward_deg,null}         # toward the midline
+  forward_slope: ${oc.select:robot.limits.forward_slope,null}   # m ahead per m of depth beyond forward_depth
+  forward_depth: ${oc.select:robot.limits.forward_depth,null}   # m: a foot less deep than this below the hip cannot be ahead of it

@@ -22,5 +22,5 @@ defaults:
 
 motor_torque:
   fit: ${robot.leg_torque}
-  max_ratio: ${robot.limits.torque_max_ratio}
-  motors: ${robot.limits.torque_motors}   # left-leg names as in the fit (the right leg is mirrored); null: all
+  max_ratio: ${oc.select:robot.limits.torque_max_ratio,null}   # a robot without `limits:`: off
+  motors: ${oc.select:robot.limits.torque_motors,null}   # left-leg names as in the fit (the right leg is mirrored); null: all

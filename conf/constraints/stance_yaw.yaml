@@ -25,4 +25,4 @@ defaults:
   - _self_
 
 stance_yaw:
-  max_deg: ${robot.limits.stance_yaw_deg}   # deg, inside the robot's hip-yaw range
+  max_deg: ${oc.select:robot.limits.stance_yaw_deg,null}   # deg, inside the robot's hip-yaw range; a robot without `limits:`: off

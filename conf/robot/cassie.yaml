@@ -114,6 +114,8 @@ model:                    # the full-body description (schema: srbm/robot_model.
     hip_roll: [left-hip-roll, right-hip-roll]
     hip_yaw: [left-hip-yaw, right-hip-yaw]
   foot_sites: [left-foot-pt, right-foot-pt]
+  init_noise_joints: [left-hip-roll, left-hip-yaw, left-hip-pitch,           # start states' joint noise (env.init.joint_noise):
+                      right-hip-roll, right-hip-yaw, right-hip-pitch]        # the joints outside the closed loops
   pd:                                 # the joint PD loop the actions drive, per leg (hip roll, hip yaw, hip pitch, knee, foot), mirrored
     kp: [100.0, 100.0, 88.0, 96.0, 50.0]      # N m / rad (the OSU Cassie PD gains)
     kd: [10.0, 10.0, 8.0, 9.6, 5.0]           # N m s / rad

@@ -6,7 +6,6 @@
 defaults:
   - /schema/robot@_here_
   - leg_torque: h1         # moment arms of the legs' statics, generated from the model (its header says how)
-  - override /env@_global_.env: h1     # its env (conf/env/h1.yaml: noisy joints, foot point; the PD loop is model.pd below)
   - _self_
 
 mjcf: ${oc.env:SRBM_H1_MJCF,null}   # path to h1.xml; null -> ../shared/models/h1/h1.xml (no Menagerie fallback: its H1 names its parts otherwise)
@@ -110,6 +109,8 @@ model:
     hip_roll: [left_hip_roll_joint, right_hip_roll_joint]
     hip_yaw: [left_hip_yaw_joint, right_hip_yaw_joint]
   foot_sites: [left_foot, right_foot]
+  init_noise_joints: [left_hip_yaw_joint, left_hip_roll_joint, left_hip_pitch_joint,    # start states' joint noise
+                      right_hip_yaw_joint, right_hip_roll_joint, right_hip_pitch_joint]   # (env.init.joint_noise)
   pd:                                 # the joint PD loop the actions drive, per leg (hip yaw, hip roll, hip pitch, knee, ankle), mirrored
     kp: [200.0, 200.0, 200.0, 300.0, 40.0]    # N m / rad (Unitree's H1 gains, unitree_rl_gym)
     kd: [5.0, 5.0, 5.0, 6.0, 2.0]             # N m s / rad

@@ -35,13 +35,13 @@ import mujoco
 import numpy as np
 import torch
 
-from srbm.env.synthetic import SyntheticProvider
+from srbm.bench.synthetic_reference import SyntheticProvider
 from srbm.io import atomic_write_json
 from srbm.robot_model import DEFAULT_ROBOT
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 BENCH_OVERRIDES = {
-    "init": {"random_phase": False, "velocity_fraction": 0.0, "velocity_noise": 0.0,
+    "init": {"mode": "standing", "random_phase": False,   # the synthetic reference has no full-body states "velocity_fraction": 0.0, "velocity_noise": 0.0,
              "angular_velocity_noise": 0.0, "tilt_noise": 0.0, "yaw_noise": 0.0, "joint_noise": 0.0},
     "command": {"speed": 1.0},
 }

@@ -24,7 +24,7 @@ def library_problem(overrides: list[str]):
 
     from srbm.config import compose
     from srbm.config import register_configs
-    from srbm.tasks.library import sweep_values
+    from srbm.library_build import sweep_values
     from srbm.tasks.maneuver_config import build_problem
     from srbm.to.problem import scheduled_durations
 
@@ -32,11 +32,11 @@ def library_problem(overrides: list[str]):
     if not any(o.startswith("library=") for o in overrides):
         overrides = ["library=run_speeds", *overrides]
     cfg = compose(overrides)
-    values = sweep_values(cfg.library)
+    settings = OmegaConf.to_container(cfg.library, resolve=True)
+    values = sweep_values(settings)
     problem = build_problem(cfg)
     problem.backend.prepare(False), problem.backend.prepare(True)  # solver objects outside the timings
-    schedule = cfg.library.get("durations")
-    schedule = OmegaConf.to_container(schedule, resolve=True) if schedule is not None else None
+    schedule = settings.get("durations")
     durations = [scheduled_durations(schedule, v) if schedule else None for v in values]
     return cfg, problem, cfg.library.parameter, values, durations
 

@@ -23,7 +23,7 @@ import torch
 
 from srbm.bench.env_throughput import BENCH_TERMINATION, sim_setting
 from srbm import rotations as quat
-from srbm.env.synthetic import SyntheticProvider
+from srbm.bench.synthetic_reference import SyntheticProvider
 from srbm.io import atomic_write_json
 from srbm.robot_model import DEFAULT_ROBOT
 
@@ -37,7 +37,8 @@ def _env(sim: dict, seed: int, mjcf, speed: float):
     from srbm.config import compose
 
     cfg = compose([f"+env={DEFAULT_ROBOT}", "+reward=reference"], config_name=None)   # as the CLI composes them
-    env_cfg = OmegaConf.merge(cfg.env, {"sim": sim, "command": {"speed": float(speed)}})
+    env_cfg = OmegaConf.merge(cfg.env, {"sim": sim, "command": {"speed": float(speed)},
+                                        "init": {"mode": "standing"}})   # the synthetic reference starts standing
     return make_env(env_cfg, cfg.reward, OmegaConf.create({"name": "none", "terms": {}}),
                     SyntheticProvider(), mjcf=mjcf, num_envs=1, seed=seed, termination_cfg=BENCH_TERMINATION)
 

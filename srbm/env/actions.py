@@ -5,7 +5,7 @@
   read as offsets around one pose; roadrunner's parametrization).
 * ``reference``: the reference's retargeted joint angles at the end of the policy step (apex's
   ``ref_pos + action`` for its reference env), so a zero action follows the reference gait. It
-  needs a library with full-body states; a synthetic provider falls back to ``standing``.
+  needs a library with full-body states (the env refuses a provider without them).
 * ``reference_feedforward``: ``reference`` plus ``tau / kp``, where ``tau`` are the
   quasi-static motor torques that hold the reference's ground reaction forces in the
   reference pose (:class:`srbm.fullbody.statics.Statics`, the torques of the feasibility

@@ -71,17 +71,30 @@ from srbm.env.actions import ACTION_CENTRES
 from srbm.env.commands import SpeedCommands
 from srbm.env.observations import ObservationManager
 from srbm.env.randomization import RandomizationManager
-from srbm.env.start_states import START_STATES
+from srbm.env.start_states import START_STATES, reference_has_fullbody
 from srbm.env.terrain import Terrain
 from srbm.env.rewards import RewardManager
-from srbm.env.robot import RobotLayout, build_model
+from srbm.env.robot import RobotLayout, build_model, foot_site_point
 from srbm.env.schema import EnvConfig
+from srbm.errors import ConfigError
 from srbm.robot_model import RobotModel, env_robot_model, load_spec, resolve_mjcf
 from srbm.env.sim import BatchedRobot, StepState, configure_sim
 from srbm.env.terminations import TerminationManager, default_config
 from srbm.looped_reference import ReferenceBatch
 
 TERMINATION_REASONS = ("none", "diverged", "fallen", "pelvis_low", "tilted", "low_reward")   # the default's
+
+
+def _check_fullbody_needs(provider, init_mode: str, centre: str) -> None:
+    """A start on the reference (``env.init.mode`` reference or mixture) and actions centred on it
+    (``env.pd.centre`` reference*) need the reference's full-body states: a ValueError when the
+    provider has none (a library built with ``fullbody.enabled=false``, a synthetic reference)."""
+    needs = [s for s in (f"env.init.mode={init_mode}" if init_mode != "standing" else "",
+                         f"env.pd.centre={centre}" if centre != "standing" else "") if s]
+    if needs and not reference_has_fullbody(provider):
+        raise ValueError(f"{' and '.join(needs)} need a reference with full-body states, and "
+                         f"{type(provider).__name__} has none: pass env.init.mode=standing env.pd.centre=standing, "
+                         "or a library built with its full-body step (fullbody.enabled=true)")
 
 
 def as_config(schema, cfg):
@@ -108,13 +121,14 @@ def _per_motor(values, name: str, motors: int, robot: RobotModel) -> np.ndarray:
     if values is None:
         values = robot.pd.get(name)
         if values is None:
-            raise ValueError(f"env.pd.{name} is not set, and the {robot.name} description has no model.pd.{name}")
+            raise ConfigError(f"env.pd.{name} is not set, and the {robot.name} description has no model.pd.{name}")
     values = np.asarray(list(values), float)
     if motors % 2 == 0 and values.shape == (motors // 2,):
         return np.concatenate([values, values])
     if values.shape == (motors,):
         return values
-    raise ValueError(f"pd.{name} needs {motors // 2} (per leg, mirrored) or {motors} values, got {values.shape}")
+    raise ConfigError(f"env.pd.{name} (or robot.model.pd.{name}) needs {motors // 2} values (per leg, mirrored) "
+                      f"or {motors}, got {values.size}")
 
 
 class LocomotionEnv(EnvBase):
@@ -154,7 +168,8 @@ class LocomotionEnv(EnvBase):
         self.sim = BatchedRobot(
             model, self.layout, self.num_envs, kp=self.pd_kp,
             kd=_per_motor(cfg.pd.kd, "kd", motors, self.robot), substeps=int(round(substeps)),
-            foot_point=list(cfg.observation.foot_point),
+            foot_point=(foot_site_point(model, self.layout) if cfg.observation.foot_point is None
+                        else list(cfg.observation.foot_point)),
             max_joint_velocity=float(simc.max_joint_velocity))
         self.sim.terrain = terrain
         latency = float(cfg.action_latency) / self.dt_sim
@@ -164,8 +179,8 @@ class LocomotionEnv(EnvBase):
         self.sim.latency_substeps = int(round(latency))
         self.observations = ObservationManager(cfg.observation.terms, self.robot, cfg.observation.noise)
         self.action_scale = _per_motor(cfg.pd.action_scale, "action_scale", motors, self.robot)
-        # a synthetic provider (a test double) has no full-body states: actions centre on standing
-        centre = "standing" if getattr(provider, "synthetic", False) else str(cfg.pd.centre)
+        centre = str(cfg.pd.centre)
+        _check_fullbody_needs(provider, str(cfg.init.mode), centre)
         self.action_centre_name = centre
         self._action_centre = ACTION_CENTRES.get(centre)
         self.policy_dt = 1.0 / float(cfg.rates.policy_hz)
@@ -195,7 +210,12 @@ class LocomotionEnv(EnvBase):
         self._refs: list[Any] = [None] * n
         self._ref_cache: OrderedDict[float, Any] = OrderedDict()
         self._ref_batch = None
-        self._noisy_qpos = np.array([self.layout.joint_qpos[j] for j in cfg.init.noisy_joints], dtype=int)
+        noisy = self.robot.init_noise_joints if cfg.init.noisy_joints is None else cfg.init.noisy_joints
+        unknown = [j for j in noisy if j not in self.layout.joint_qpos]
+        if unknown:
+            raise ConfigError(f"env.init.noisy_joints: the {self.robot.name} has no hinge or slide joint {unknown} "
+                              f"(it has {', '.join(sorted(self.layout.joint_qpos))})")
+        self._noisy_qpos = np.array([self.layout.joint_qpos[j] for j in noisy], dtype=int)
         self.last_state: StepState | None = None
         self.last_reward_values: dict[str, np.ndarray] = {}   # each term's raw value at the last step
         self.last_termination_flags: dict[str, np.ndarray] = {}   # each termination term's flags at the last step
@@ -332,9 +352,7 @@ class LocomotionEnv(EnvBase):
         t0 = phase * ref.period
         r0 = ref.at(t0)
 
-        # a synthetic provider (a test double) has no full-body states: it can only start standing
-        mode = "standing" if getattr(self.provider, "synthetic", False) else str(init.mode)
-        qpos, qvel = START_STATES.get(mode)(self.sim, i, r0, init, rng, self._noisy_qpos)
+        qpos, qvel = START_STATES.get(str(init.mode))(self.sim, i, r0, init, rng, self._noisy_qpos)
         targets = self.sim.nominal_motor
         if self.action_centre_name != "standing" and r0.get("qpos") is not None:
             targets = np.asarray(r0["qpos"], float)[self.layout.motor_qpos]

@@ -14,12 +14,15 @@ limit ``gear * ctrlrange``.
 
 from __future__ import annotations
 
+import functools
+import json
 import os
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from srbm.errors import ConfigError
 from srbm.robot_model import RobotModel, joint_actuators, load_model, load_spec, resolve_mjcf, standing_qpos
 
 FLOOR_GEOM = "floor"
@@ -198,6 +201,39 @@ def _servo(model, a: int, g: float, torque_limit: float, kp: float, kd: float) -
 
 def nominal_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
     return standing_qpos(model, robot)
+
+
+def foot_site_point(model, layout: RobotLayout) -> np.ndarray:
+    """The robot's point foot in its foot body's frame (3,): the offset of its foot sites
+    (``robot.foot_sites``), which must sit on the foot bodies at the same offset in both feet."""
+    robot = layout.robot
+    if len(robot.foot_sites) != 2:
+        raise ConfigError(f"robot.model.foot_sites of the {robot.name} must name two sites (left, right), "
+                          f"not {robot.foot_sites}; or set env.observation.foot_point")
+    points = []
+    for site, body in zip(robot.foot_sites, layout.foot_body):
+        s = _id(model, mujoco.mjtObj.mjOBJ_SITE, site, robot)
+        if model.site_bodyid[s] != body:
+            raise ConfigError(f"the {robot.name}'s foot site {site} is not on its foot body "
+                              f"{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(body))}: "
+                              "the env's foot point is an offset in the foot body's frame; set env.observation.foot_point")
+        points.append(model.site_pos[s].copy())
+    if not np.allclose(points[0], points[1], atol=1e-9):
+        raise ConfigError(f"the {robot.name}'s foot sites {robot.foot_sites} sit at different offsets in their "
+                          f"feet ({points[0].tolist()}, {points[1].tolist()}): set env.observation.foot_point")
+    return points[0]
+
+
+@functools.lru_cache(maxsize=8)
+def _described_foot_point(robot_json: str) -> tuple[float, ...]:
+    robot = RobotModel.from_plain(json.loads(robot_json))
+    model = build_model(None, robot)
+    return tuple(float(x) for x in foot_site_point(model, RobotLayout.from_model(model, robot)))
+
+
+def described_foot_point(robot: RobotModel) -> list[float]:
+    """:func:`foot_site_point` of ``robot``'s own model (loaded once per description)."""
+    return list(_described_foot_point(json.dumps(robot.to_plain(), sort_keys=True, default=str)))
 
 
 def foot_rest_offset(model, layout: RobotLayout, foot_point: np.ndarray) -> np.ndarray:

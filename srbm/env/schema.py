@@ -41,7 +41,7 @@ class SimConfig:
 @dataclass
 class PDConfig:
     # joint-space PD gains (N m / rad, N m s / rad) in the robot's motor order (robot.model.motors), and the scale that
-    # maps an action in [-1, 1] to a set-point offset (rad) around the nominal standing pose. conf/env/<robot>.yaml
+    # maps an action in [-1, 1] to a set-point offset (rad) around the nominal standing pose. conf/env/locomotion.yaml
     # takes them from the composed robot (robot.model.pd); None: the env's robot description's pd
     kp: Optional[list[float]] = None
     kd: Optional[list[float]] = None
@@ -60,16 +60,17 @@ class InitConfig:
     tilt_noise: float = 0.05         # rad, uniform +- roll and pitch added to the reference's q
     yaw_noise: float = 0.05          # rad, uniform +- yaw
     joint_noise: float = 0.05        # rad, uniform +- on each joint in noisy_joints
-    noisy_joints: list[str] = field(default_factory=list)   # conf/env/<robot>.yaml: the joints outside
-                                                             # the robot's closed loops
+    # the joints outside the robot's closed loops; None: the robot's (env.robot.init_noise_joints)
+    noisy_joints: Optional[list[str]] = None
     ground_clearance: float = 0.0    # m between the lowest foot point and the floor
 
 
 @dataclass
 class ObservationConfig:
-    # foot point in the foot body's frame (the simulator's `left-foot-pt` site): the "estimated
-    # foot position" of the observation and the foot of the foot-position rewards
-    foot_point: list[float] = field(default_factory=lambda: [0.01965, 0.05375, 0.0])
+    # foot point in the foot body's frame: the "estimated foot position" of the observation and the
+    # foot of the foot-position rewards. None: the robot's foot sites' (env.robot.foot_sites, the
+    # same offset in both feet; Cassie's `left-foot-pt`, (0.01965, 0.05375, 0))
+    foot_point: Optional[list[float]] = None
     # the observation's blocks, in order: name -> {func, params, noise, clip} (srbm/env/observations.py;
     # conf/env/observation/paper.yaml, the published policies' layout). Empty: that layout
     # (configs saved before the observation was declared)

@@ -3,7 +3,7 @@
 * :func:`retarget` / :class:`Retargeter` (``retarget.py``): qpos/qvel at every knot and residuals;
 * :func:`kinematics_verdict` (``feasibility.py``): the ``kinematics`` block of a summary;
 * :class:`RetargetConfig`, :class:`FeasibilityTolerances`, :class:`FullBodyConfig` and
-  :func:`register_fullbody_schemas` (``config.py``), extended by ``conf/fullbody/cassie.yaml``.
+  :func:`register_fullbody_schemas` (``config.py``), extended by ``conf/fullbody/default.yaml``.
 
 The IK modules (mink, qpsolvers) load on first use, so the config schemas import cheaply.
 """

@@ -1,7 +1,7 @@
 """Settings of the full-body retargeting and the tolerances of the feasibility verdict.
 
 The dataclasses are the config schema (``register_fullbody_schemas``) and what the code takes;
-``conf/fullbody/cassie.yaml`` extends them.
+``conf/fullbody/default.yaml`` extends them.
 """
 
 from __future__ import annotations

@@ -259,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     args.out = args.out or f"conf/robot/leg_torque/{args.robot}.yaml"
     mjcf = resolve_mjcf(args.mjcf, robot)
     limits = compose([f"robot={args.robot}"]).robot.limits
+    if limits is None:
+        ap.error(f"{args.robot}: conf/robot/{args.robot}.yaml has no `limits:` block; the fit needs its hip "
+                 "(limits.hip) and how to sample the leg (limits.torque_fit): README, 'Adding a robot'")
     hip = [float(v) for v in limits.hip]   # the robot's own (RobotLimits)
     try:
         sampling = fit_sampling(limits)

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from srbm.env.schema import EnvConfig
-from srbm.errors import ConfigError
+from srbm.errors import ConfigError, FileProblem
 from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
 
 RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "termination", "reference.library",
@@ -65,22 +65,42 @@ def with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:
     ``env.robot`` None the description the env would run (the robot ``env.name`` names, else the
     default's), the paper's observation for empty ``env.observation.terms`` (checkpoints from
     before robots and observations were declared, or a config composed without them: what such a
-    run used). ``env.robot`` is written on today's schema without its ``pd``: a description saved
-    before it held the PD loop compares equal, and the loop the env ran is ``env.pd``'s."""
+    run used), the robot's own noisy joints where ``env.init.noisy_joints`` is None, and None for
+    an ``env.observation.foot_point`` that is the robot's own (checkpoints from before the
+    description held them name both). ``env.robot`` is written on today's schema without
+    :data:`srbm.robot_model.READ_THROUGH_ENV`."""
     env = config.get("env")
     if not isinstance(env, dict):
         return config
     env = dict(env)
-    from srbm.robot_model import env_robot_model
+    from srbm.robot_model import READ_THROUGH_ENV, env_robot_model
 
-    described = env_robot_model(env.get("robot"), env.get("name")).to_plain()
-    env["robot"] = {k: v for k, v in described.items() if k != "pd"}
+    robot = env_robot_model(env.get("robot"), env.get("name"))
+    env["robot"] = {k: v for k, v in robot.to_plain().items() if k not in READ_THROUGH_ENV}
+    init = env.get("init")
+    if isinstance(init, dict) and init.get("noisy_joints") is None:
+        env["init"] = {**init, "noisy_joints": list(robot.init_noise_joints)}
     observation = env.get("observation")
-    if isinstance(observation, dict) and not observation.get("terms"):
-        from srbm.env.observations import PAPER_LAYOUT, declared_terms
+    if isinstance(observation, dict):
+        observation = dict(observation)
+        if not observation.get("terms"):
+            from srbm.env.observations import PAPER_LAYOUT, declared_terms
 
-        env["observation"] = {**observation, "terms": declared_terms(PAPER_LAYOUT)}
+            observation["terms"] = declared_terms(PAPER_LAYOUT)
+        if observation.get("foot_point") is not None and _is_own_foot_point(observation["foot_point"], robot):
+            observation["foot_point"] = None
+        env["observation"] = observation
     return _with_robot_parts({**config, "env": env})
+
+
+def _is_own_foot_point(point, robot) -> bool:
+    """Whether ``point`` is the robot's own foot point (its foot sites' offset, what None means)."""
+    from srbm.env.robot import described_foot_point
+
+    try:
+        return [float(v) for v in point] == described_foot_point(robot)
+    except (KeyError, ValueError, FileProblem):   # a description its model does not fit: no own point
+        return False
 
 
 TERM_GROUPS = ("reward", "termination", "randomization")   # the groups whose term params may name robot parts

@@ -67,6 +67,8 @@ def write_outputs(result, cfg: DictConfig, out_dir: Path, checks: dict[str, floa
                **result.stats(), "build_time_s": None, "outcomes": key_outcomes(tr),
                "independent_check_max_violation": worst_violation(checks) if checks else None,
                "independent_checks": checks, "written": ["trajectory.npz", "summary.json"]}
+    if tr.meta.get("constraints_off"):
+        summary["constraints_off"] = list(tr.meta["constraints_off"])
     if cfg.output.recording:
         from srbm.viz.rerun_trajectory import record_trajectory
 
@@ -93,6 +95,8 @@ def format_summary(summary: dict) -> str:
              f"  largest constraint violation {summary['max_constraint_violation']:.1e}"
              + (f" (independent re-check {summary['independent_check_max_violation']:.1e})"
                 if summary["independent_check_max_violation"] is not None else "")]
+    if summary.get("constraints_off"):
+        lines.append(f"  off (the robot has no `limits:` for them): {', '.join(summary['constraints_off'])}")
     kin = summary.get("kinematics")
     if kin:
         lines.append(f"  {summary.get('robot') or 'full body'}: {'feasible' if kin['feasible'] else 'NOT feasible: ' + kin['reason']}; CoM within "

@@ -200,16 +200,22 @@ class LegWorkspace:
       ahead of the hip by at most ``forward_slope (d − forward_depth)``.
 
     Every row is linear in r. The numbers are the robot's (conf/robot/<name>.yaml ``limits:``,
-    measured with the full-body retargeting; its comments say how).
+    measured with the full-body retargeting; its comments say how); ``hip`` None (a robot without
+    ``limits:``): off.
     """
 
-    hip: list[float]
-    outward_deg: float
-    inward_deg: float
-    forward_slope: float
-    forward_depth: float
+    hip: Optional[list[float]]
+    outward_deg: Optional[float]
+    inward_deg: Optional[float]
+    forward_slope: Optional[float]
+    forward_depth: Optional[float]
+
+    def off(self) -> bool:
+        return self.hip is None
 
     def __post_init__(self) -> None:
+        if self.off():
+            return
         _check_hip("leg_workspace", self.hip)
         for name in ("outward_deg", "inward_deg"):
             if not 0.0 <= getattr(self, name) < 90.0:
@@ -249,12 +255,18 @@ class HipRollTorque:
     :class:`LegWorkspace`). ``|τ| ≤ max_nm`` -- a lateral GRF on a long leg (a spin jump's
     twisting push-off) is what loads it. Where a hip-yaw joint comes before the roll (the H1),
     the roll axis turns with the yaw and the body-x moment is an approximation of it.
+    ``max_nm`` None (a robot without ``limits:``): off.
     """
 
-    hip: list[float]
-    max_nm: float
+    hip: Optional[list[float]]
+    max_nm: Optional[float]
+
+    def off(self) -> bool:
+        return self.max_nm is None
 
     def __post_init__(self) -> None:
+        if self.off():
+            return
         _check_hip("hip_roll_torque", self.hip)
         if not (math.isfinite(self.max_nm) and self.max_nm > 0):
             raise ValueError(f"constraints.hip_roll_torque.max_nm={self.max_nm!r} must be a positive torque (N m)")
@@ -285,17 +297,25 @@ class MotorTorque:
     (:class:`srbm.leg_torque.LegTorqueFit`, ``fit``: ``conf/robot/leg_torque/<robot>.yaml``, made
     from the full-body statics by ``python -m srbm.fullbody.leg_torque_fit``). Each bounded motor
     gets ``|τ_j| ≤ max_ratio · limit_j``; ``max_ratio`` < 1 leaves room for the fit's error and
-    the massless-leg model, and ``motors`` (left-leg names; None: all) picks which.
+    the massless-leg model, and ``motors`` (left-leg names; None: all) picks which. ``max_ratio``
+    None (a robot without ``limits:``): off.
     """
 
-    fit: dict[str, Any]
-    max_ratio: float = 0.9
+    # the robot's fit (robot.leg_torque) or None; typed Any because the interpolated node is a
+    # LegTorqueFit structured config, which OmegaConf will not assign to a dict field (--cfg job --resolve)
+    fit: Any
+    max_ratio: Optional[float] = 0.9
     # a list of names or None; typed Any because OmegaConf 2.3 resolves an interpolation merged into
     # an Optional[list] field whose default is None at once (the YAML reads ${robot.limits.torque_motors},
     # which does not exist yet while the constraints are composed): checked here instead
     motors: Any = None
 
+    def off(self) -> bool:
+        return self.max_ratio is None
+
     def __post_init__(self) -> None:
+        if self.off():
+            return
         if not (math.isfinite(self.max_ratio) and 0 < self.max_ratio <= 1.5):
             raise ValueError(f"constraints.motor_torque.max_ratio={self.max_ratio!r} must be in (0, 1.5]")
         if self.motors is not None and not (isinstance(self.motors, (list, tuple))
@@ -345,12 +365,17 @@ class StanceYaw:
     foot's touch-down (the first knot of the foot's contact, across modes): the hip-yaw joint
     alone turns the body over a planted foot, and it has a range. With h the body x axis in the
     ground plane, ``|h_td × h_k| ≤ tan(max) (h_td · h_k)``: exactly |Δψ| ≤ max for |Δψ| < 90°,
-    polynomial in the quaternions.
+    polynomial in the quaternions. ``max_deg`` None (a robot without ``limits:``): off.
     """
 
-    max_deg: float
+    max_deg: Optional[float]
+
+    def off(self) -> bool:
+        return self.max_deg is None
 
     def __post_init__(self) -> None:
+        if self.off():
+            return
         if not (math.isfinite(self.max_deg) and 0.0 < self.max_deg < 90.0):
             raise ValueError(f"constraints.stance_yaw.max_deg={self.max_deg!r} must be in (0, 90) degrees")
 
@@ -376,7 +401,22 @@ class StanceYaw:
 
 
 def build_terms(constraints_cfg) -> list:
-    """Instantiate the enabled terms of a config mapping ``name -> {term, **params}``."""
+    """Instantiate the enabled terms of a config mapping ``name -> {term, **params}``: all but
+    those that are off (a beyond-the-paper term whose robot numbers, ``robot.limits``, are absent:
+    :func:`off_terms`)."""
+    return [t for t in _instantiate(constraints_cfg) if not _is_off(t)]
+
+
+def off_terms(constraints_cfg) -> list[str]:
+    """The terms of ``constraints_cfg`` that are off: the robot has no numbers for them."""
+    return [t.term_name for t in _instantiate(constraints_cfg) if _is_off(t)]
+
+
+def _is_off(term) -> bool:
+    return bool(getattr(term, "off", lambda: False)())
+
+
+def _instantiate(constraints_cfg) -> list:
     terms = []
     for key, spec in constraints_cfg.items():
         spec = dict(spec)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from srbm.to.constraints import build_terms
+from srbm.to.constraints import build_terms, off_terms
 from srbm.to.maneuvers import CompiledManeuver, Frame, ModeGuess, compile_maneuver
 from srbm.to.solver_config import SolverConfig
 from srbm.to.transcription import STATE_SIZE, RobotParams, Transcription
@@ -91,6 +91,7 @@ class ManeuverProblem:
         self.nlp = Transcription(self.maneuver.modes, knots, robot, self.maneuver.parameter_names,
                                  objective_term=self.objective["term"], objective_params=spec)
         self.terms = build_terms(constraints_cfg)
+        self.terms_off = off_terms(constraints_cfg)   # beyond-the-paper terms without the robot's numbers
         self.constraint_settings = {t.term_name: {k: v for k, v in vars(t).items()} for t in self.terms}
         self._duration_term = next((t for t in self.terms if t.term_name == "mode_duration"), None)
         headings, starts = self.maneuver.headings(self.nlp.params)
@@ -229,6 +230,7 @@ class ManeuverProblem:
                                 "solve_time_s": solve_time, "cost": cost, "warm_start": warm is not None,
                                 "objective": dict(self.objective)},
                      "constraints": self.constraint_settings,
+                     **({"constraints_off": list(self.terms_off)} if self.terms_off else {}),
                      "segments": [dict(s.settings(), kind=s.kind, **self.maneuver.segment_params(s, self.parameter_dict(pvec))) for s in self.maneuver.segments],
                      "mode_headings": [float(h) for h in self.maneuver.headings(self.parameter_dict(pvec))[0]],
                      "mode_duration_bounds": [list(b) for b in bounds],

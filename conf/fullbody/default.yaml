@@ -1,4 +1,4 @@
-# Full-body Cassie from every SRBM trajectory (srbm.fullbody): mink IK and the kinematics verdict.
+# Full-body retargeting of every SRBM trajectory onto the composed robot (srbm.fullbody): mink IK and the kinematics verdict.
 # Every setting and its reason lives once, in the schema srbm/fullbody/config.py
 # (RetargetConfig: swing apex 0.10 m, IK tolerances 0.1 mm, task costs; FeasibilityTolerances:
 # CoM and stance feet within 5 mm, closed chains within 1 mm, joints in range, motor torque at

@@ -1,7 +1,7 @@
 """A synthetic reference provider: hand-made running trajectories (no optimisation needed).
 
-Used by the environment's tests, its throughput benchmark and smoke rollouts where no SRBM
-library is at hand. The trajectories follow the :class:`~srbm.trajectory.Trajectory` contract
+A test and benchmark double, used by the environment's tests and the env benchmarks where no
+SRBM library is at hand. The trajectories follow the :class:`~srbm.trajectory.Trajectory` contract
 and look like the paper's grounded run, but are *not* dynamically optimal.
 """
 
@@ -63,10 +63,10 @@ def running_trajectory(speed: float, mode_duration: float = 0.3, knots: int = 16
 class SyntheticProvider:
     """A reference provider (``speed_range``, ``reference(speed)``) over synthetic runs.
 
-    A test and benchmark double: its references have no full-body states, so environments on
-    it start standing whatever ``env.init.mode`` says (``synthetic = True``)."""
+    Its references have no full-body states (``has_fullbody``), so an environment on it must start
+    standing and centre its actions on standing (``env.init.mode=standing``, the default
+    ``env.pd.centre``); it refuses the others."""
 
-    synthetic = True
     has_fullbody = False
 
     def __init__(self, speeds=(0.5, 1.5, 2.5, 3.5)) -> None:
