@@ -2,7 +2,8 @@
 
 ``make_env(env_cfg, reward_cfg, randomization_cfg, provider, mjcf=None, num_envs=1, seed=0,
 device="cpu", termination_cfg=None)`` builds the environment named by ``env_cfg.backend`` (``mujoco``: CPU MuJoCo,
-batched in one process; a GPU backend registers itself in :data:`ENV_BACKENDS`).
+batched in one process; ``jiminy``: the same environment on Jiminy's Cassie, ``env/sim=jiminy``,
+:mod:`srbm.env.jiminy_sim`; a GPU backend registers itself in :data:`ENV_BACKENDS`).
 
 A *reference provider* is any object with ``.speed_range -> (lo, hi)`` and
 ``.reference(speed) -> srbm.looped_reference.LoopedReference``.
@@ -21,6 +22,12 @@ ENV_BACKENDS: Registry[Callable[..., Any]] = Registry("environment backend")
 def _mujoco_backend(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs):
     from srbm.env.locomotion_env import LocomotionEnv
     return LocomotionEnv(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs)
+
+
+@ENV_BACKENDS.register("jiminy")
+def _jiminy_backend(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs):
+    from srbm.env.jiminy_sim import JiminyLocomotionEnv   # imports jiminy_py only when it is built
+    return JiminyLocomotionEnv(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs)
 
 
 def make_env(env_cfg, reward_cfg, randomization_cfg, provider, mjcf=None, num_envs: int = 1,

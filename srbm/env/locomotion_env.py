@@ -69,6 +69,7 @@ from torchrl.envs import EnvBase
 
 from srbm.env.actions import ACTION_CENTRES
 from srbm.env.commands import SpeedCommands
+from srbm.env.events import EVENT_TERMS
 from srbm.env.observations import ObservationManager
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES, reference_has_fullbody
@@ -134,6 +135,8 @@ def _per_motor(values, name: str, motors: int, robot: RobotModel) -> np.ndarray:
 class LocomotionEnv(EnvBase):
     """Batched running environment of the robot ``env.robot`` describes; see the module docstring."""
 
+    event_terms = EVENT_TERMS      # the randomization events this env's simulator can apply
+
     def __init__(self, env_cfg, reward_cfg, randomization_cfg, provider, *, termination_cfg=None, mjcf=None,
                  model=None, num_envs: int = 1, seed: int = 0, device="cpu") -> None:
         super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
@@ -165,12 +168,11 @@ class LocomotionEnv(EnvBase):
         self.terrain = terrain
         self.num_motors = motors = len(self.layout.motor_actuator)
         self.pd_kp = _per_motor(cfg.pd.kp, "kp", motors, self.robot)
-        self.sim = BatchedRobot(
-            model, self.layout, self.num_envs, kp=self.pd_kp,
-            kd=_per_motor(cfg.pd.kd, "kd", motors, self.robot), substeps=int(round(substeps)),
-            foot_point=(foot_site_point(model, self.layout) if cfg.observation.foot_point is None
-                        else list(cfg.observation.foot_point)),
-            max_joint_velocity=float(simc.max_joint_velocity))
+        # the point foot in the foot body's frame: the env's own, else the robot's foot sites'
+        self.foot_point = (foot_site_point(model, self.layout).tolist() if cfg.observation.foot_point is None
+                           else [float(v) for v in cfg.observation.foot_point])
+        self.sim = self._make_sim(model, kp=self.pd_kp, kd=_per_motor(cfg.pd.kd, "kd", motors, self.robot),
+                                  substeps=int(round(substeps)))
         self.sim.terrain = terrain
         latency = float(cfg.action_latency) / self.dt_sim
         if not (abs(latency - round(latency)) < 1e-6 and 0 <= round(latency) < self.sim.base_substeps):
@@ -189,7 +191,7 @@ class LocomotionEnv(EnvBase):
         self.rewards = RewardManager(reward_cfg, self.robot)
         self.termination_cfg = default_config() if termination_cfg is None else termination_cfg
         self.terminations = TerminationManager(self.termination_cfg, self.robot)
-        self.randomization = RandomizationManager(randomization_cfg, self.robot)
+        self.randomization = RandomizationManager(randomization_cfg, self.robot, registry=self.event_terms)
         self._has_interval_events = self.randomization.has("interval")
         self.episode_steps = int(cfg.episode_steps)
         self.clock_smoothing = float(cfg.clock_smoothing)
@@ -230,6 +232,13 @@ class LocomotionEnv(EnvBase):
         self.observations.check(self, probe)
         probe.diverged, probe.reward, probe.steps = np.zeros(n, bool), np.ones(n), self._steps.copy()
         self.terminations.compute(probe)
+
+    def _make_sim(self, model, *, kp: np.ndarray, kd: np.ndarray, substeps: int):
+        """The batch of simulated robots (MuJoCo's :class:`BatchedRobot`; another backend
+        overrides this, e.g. :class:`srbm.env.jiminy_sim.JiminyLocomotionEnv`)."""
+        return BatchedRobot(model, self.layout, self.num_envs, kp=kp, kd=kd, substeps=substeps,
+                            foot_point=self.foot_point,
+                            max_joint_velocity=float(self.cfg.sim.max_joint_velocity))
 
     @property
     def termination_reasons(self) -> tuple[str, ...]:

@@ -153,9 +153,11 @@ def friction_geoms(model, floor: int) -> np.ndarray:
 class RandomizationManager(TermManager):
     """Applies the declared event terms of a randomization config, in their declared order."""
 
-    def __init__(self, cfg: Mapping[str, Any] | None, robot=None) -> None:
-        super().__init__(cfg, EVENT_TERMS, kind="randomization term", leading=("sim", "i", "rng"),
-                         modes=MODES, default_mode="reset", robot=robot)
+    def __init__(self, cfg: Mapping[str, Any] | None, robot=None, registry=None) -> None:
+        # registry: the event functions by name (None: EVENT_TERMS, MuJoCo's; a backend with its
+        # own versions passes its registry, e.g. srbm.env.jiminy_sim.JIMINY_EVENT_TERMS)
+        super().__init__(cfg, EVENT_TERMS if registry is None else registry, kind="randomization term",
+                         leading=("sim", "i", "rng"), modes=MODES, default_mode="reset", robot=robot)
         for term in self.terms:
             clash = [k for k in CONTEXT if k in term.params]
             if clash:

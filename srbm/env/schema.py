@@ -110,12 +110,62 @@ class TerrainConfig:
 
 
 @dataclass
+class JiminyJointConfig:
+    """One row of the Jiminy backend's joint map: our (MuJoCo) joint's angle is
+    ``sign * q_jiminy + offset`` (its velocity ``sign * v_jiminy``)."""
+
+    joint: str = MISSING         # the Jiminy (URDF) joint
+    sign: float = 1.0            # +1 or -1
+    offset: float = 0.0          # rad
+
+
+@dataclass
+class JiminySpringConfig:
+    """A passive Jiminy joint kept as a torsional spring-damper (torque -k (q - rest) - d v)."""
+
+    stiffness: float = MISSING   # N m / rad
+    damping: float = 0.0         # N m s / rad
+    rest: float = 0.0            # rad
+
+
+@dataclass
+class JiminyRodConfig:
+    """The closed loop of each leg as a Jiminy distance constraint between a point on the tarsus
+    and a point on the thigh (Cassie's achilles rod; gym_jiminy's "pushrod")."""
+
+    length: Optional[float] = None                 # m; null: the distance in the episode's start state
+    tarsus_point: list[float] = field(default_factory=lambda: [-0.12, 0.03, 0.005])   # left leg, tarsus frame
+    hip_point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.045])         # left leg, thigh frame
+    baumgarte_freq: float = 20.0                   # Hz, the constraint's stabilisation
+
+
+@dataclass
+class JiminyConfig:
+    """The Jiminy backend's model and its map onto ours (``env.backend=jiminy``;
+    ``conf/env/sim/jiminy.yaml`` fills it for Cassie; srbm/env/jiminy_sim.py)."""
+
+    model: str = "cassie"        # srbm.env.jiminy_sim.JIMINY_MODELS: the Jiminy robot to build
+    base_frame: str = "pelvis"   # the Jiminy frame of our base body (the free-flyer's)
+    # our joint (robot.model's names) -> its Jiminy joint, sign and offset; every motor and
+    # every observed passive joint must be here
+    joints: dict[str, JiminyJointConfig] = field(default_factory=dict)
+    foot_frames: list[str] = field(default_factory=list)   # Jiminy frames of robot.foot_bodies, in order
+    # Jiminy joints kept as spring-dampers; the model's other passive joints that are not in
+    # `joints` are locked
+    springs: dict[str, JiminySpringConfig] = field(default_factory=dict)
+    rod: JiminyRodConfig = field(default_factory=JiminyRodConfig)
+    friction: Optional[float] = None    # ground friction coefficient; null: the model's (options file)
+    motor_velocity_limit: bool = True   # Jiminy's motor torque-speed derating (false: constant torque limit)
+
+
+@dataclass
 class EnvConfig:
     name: Optional[str] = None   # conf/env/<name>.yaml's own name
     # the robot's full-body description (srbm/robot_model.py RobotModel): conf/env/*.yaml takes it
     # from the composed robot (robot.model); None: the default robot's (conf/robot/)
     robot: Optional[Any] = None
-    backend: str = "mujoco"      # srbm.env.ENV_BACKENDS: mujoco (CPU, batched in one process)
+    backend: str = "mujoco"      # srbm.env.ENV_BACKENDS: mujoco (CPU, batched in one process) | jiminy
+                                 # (env/sim=jiminy: srbm/env/jiminy_sim.py, needs the jiminy extra)
     rates: RatesConfig = field(default_factory=RatesConfig)
     pd: PDConfig = field(default_factory=PDConfig)
     episode_steps: int = 250     # policy steps per episode: 6.25 s at 40 Hz (paper §V)
@@ -124,6 +174,7 @@ class EnvConfig:
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     command: CommandConfig = field(default_factory=CommandConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    jiminy: JiminyConfig = field(default_factory=JiminyConfig)   # the jiminy backend's (unused by mujoco)
     # actuation delay (s, a whole number of physics steps below one policy step): a step's new
     # set-points take effect this long after the step starts; the previous ones hold until then
     action_latency: float = 0.0

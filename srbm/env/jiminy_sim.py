@@ -1,0 +1,639 @@
+"""The environment on a second simulator: Jiminy (``env.backend=jiminy``, chosen by ``env/sim=jiminy``).
+
+The policy's interface stays ours: the same observation (:class:`~srbm.env.sim.StepState` in our
+MuJoCo joint order and conventions), the same actions (PD set-points of ``env.pd``'s gains at
+``env.rates.policy_hz``), the same rewards and terminations. Only the simulated robot changes:
+gym_jiminy_zoo's Cassie (a URDF of its own on Pinocchio, the achilles rods as distance
+constraints, 4 contact points per foot), stepped by Jiminy with the joint PD in its controller at
+``env.sim.timestep`` (its explicit-Euler step too). The jiminy extra provides it
+(``pip install -e '.[jiminy]'``); srbm imports Jiminy only when this backend is built.
+
+:class:`JiminyRobot` offers what :class:`~srbm.env.locomotion_env.LocomotionEnv` uses of
+:class:`~srbm.env.sim.BatchedRobot`. The map between the models is data, ``env.jiminy``
+(conf/env/sim/jiminy.yaml; schema srbm/env/schema.py, JiminyConfig): our joint -> the Jiminy
+joint, a sign and an offset (ours = sign * Jiminy's + offset), our base and feet -> Jiminy
+frames. The base: MuJoCo's quaternion (w, x, y, z) is Pinocchio's (x, y, z, w); its linear
+velocity is in the world frame in MuJoCo, in the pelvis frame in Jiminy (``R^T v``); the angular
+velocity is in the pelvis frame in both.
+
+Read from Jiminy, each step: the base pose and velocities, the mapped joints, the whole-robot CoM,
+its velocity and the angular momentum about it (of Jiminy's masses), the foot points
+(``env.observation.foot_point`` in the foot frames) and their velocities, and the contact forces
+of the floor on each foot (the sum over that foot's contact points). Our joints that the Jiminy
+model lacks (the achilles-rod ball, heel spring, foot crank, plantar rod) read their standing
+values and zero velocity. A *mirror* MuJoCo model (``models[i]``, ``datas[i]``) is posed in the
+mapped state after every step: it serves the drawings (``datas[i].xpos``) and
+``floor_contact`` of the bodies other than the feet (Jiminy's only colliding bodies are the
+feet, so a fallen pelvis goes through its floor; the mirror's geoms say when ours would touch).
+Its ``xfrc_applied`` on the base body is the push the events ask for, applied in Jiminy at the
+base's centre of mass.
+
+Randomization (``JIMINY_EVENT_TERMS``): ``policy_rate``, ``push``, ``random_pushes``,
+``speed_step`` and ``speed_changes`` act as on MuJoCo; ``ground_friction`` sets Jiminy's contact
+friction; ``body_mass`` scales the mass (and inertia) of the Jiminy link of each of our bodies
+that has one (bodies Jiminy lacks draw their factor and leave it unused, so the draws match
+MuJoCo's); ``joint_damping`` scales Jiminy's damping of each mapped joint (motors 1 N m s/rad,
+springs theirs, the tarsus none). Every other event edits a MuJoCo model (``terrain``):
+:class:`JiminyLocomotionEnv` refuses it, and ``env.terrain``, by name.
+
+Differences between the models that this map does not close (values read off both models):
+the URDF's inertias (larger, 1.4-1.9x the largest principal moment), 1.43 kg less mass (no
+achilles rod, heel spring, foot crank, plantar rod bodies), no heel spring (the rod ends rigidly on
+the tarsus), the reflected rotor inertias (0.2 vs 0.038-0.093 kg m^2), the motors' torque-speed
+derating (``env.jiminy.motor_velocity_limit``), no passive joint damping but the knee spring's,
+the contact model (hard constraints, 4 points per foot, friction 0.5 unless set).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, Callable
+
+import mujoco
+import numpy as np
+
+from srbm import rotations as quat
+from srbm.env.events import EVENT_TERMS
+from srbm.env.locomotion_env import LocomotionEnv, as_config
+from srbm.env.robot import RobotLayout
+from srbm.env.schema import EnvConfig, JiminyConfig
+from srbm.env.sim import StepState, _cross
+from srbm.errors import ConfigError
+from srbm.registry import Registry
+
+JIMINY_MODELS: Registry[Callable[..., Any]] = Registry("Jiminy model")
+JIMINY_EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term (jiminy backend)")
+# events that touch no MuJoCo model (the step length, the mirror's xfrc_applied, the commands)
+SHARED_EVENTS = ("policy_rate", "push", "random_pushes", "speed_step", "speed_changes")
+
+
+def jiminy_modules():
+    """``(jiminy_py.core, pinocchio, jiminy_py)``; a ConfigError when the extra is missing."""
+    try:
+        import jiminy_py
+        import jiminy_py.core as jiminy
+        import pinocchio as pin    # bundled with jiminy_py, on the path once it is imported
+    except ImportError:
+        raise ConfigError("env.backend=jiminy needs the jiminy extra: pip install -e '.[jiminy]' "
+                          "(jiminy_py, gym_jiminy_zoo)") from None
+    return jiminy, pin, jiminy_py
+
+
+# ---------------------------------------------------------------------- the Jiminy models
+@JIMINY_MODELS.register("cassie")
+def cassie_simulator(cfg: JiminyConfig, timestep: float):
+    """gym_jiminy_zoo's Cassie as gym_jiminy builds it (``gym_jiminy/envs/cassie.py``): the URDF
+    with a free-flyer, its hardware file (motors, sensors, the toe meshes' bounding boxes as
+    contact points, 4 of 8 kept per foot) and options file (explicit Euler, constraint contacts),
+    the achilles rods as distance constraints; the knee-spring joints not in ``cfg.springs``
+    locked at 0 (gym_jiminy locks both). The controller and the sensors run every ``timestep``."""
+    jiminy, pin, _ = jiminy_modules()
+    from importlib.resources import files
+
+    from jiminy_py.robot import load_hardware_description_file
+    from jiminy_py.simulator import Simulator
+
+    try:
+        data = str(files("gym_jiminy.envs") / "data/bipedal_robots/cassie")
+    except ModuleNotFoundError:
+        raise ConfigError("the Jiminy Cassie needs gym_jiminy_zoo: pip install -e '.[jiminy]'") from None
+    urdf = os.path.join(data, "cassie.urdf")
+    pm, cm, vm = jiminy.build_models_from_urdf(urdf, has_freeflyer=True, build_visual_model=True,
+                                               mesh_package_dirs=[data])
+    lock = [n for n in ("knee_to_shin_left", "knee_to_shin_right") if n not in cfg.springs]
+    if lock:
+        pm, (cm, vm) = pin.buildReducedModel(pm, [cm, vm], [pm.getJointId(n) for n in lock], pin.neutral(pm))
+    robot = jiminy.Robot()
+    robot.initialize(pm, cm, vm)
+    load_hardware_description_file(robot, os.path.join(data, "cassie_hardware.toml"),
+                                   avoid_instable_collisions=True, verbose=False)
+    sim = Simulator(robot)
+    sim.import_options(os.path.join(data, "cassie_options.toml"))
+    robot = sim.robot
+    x, y, z = (float(v) for v in cfg.rod.tarsus_point)
+    hx, hy, hz = (float(v) for v in cfg.rod.hip_point)
+    for side, s in (("left", 1.0), ("right", -1.0)):     # the right leg mirrored through the x-y plane
+        robot.add_frame(f"{side}_pushrod_tarsus", f"{side}_tarsus", pin.SE3(np.eye(3), np.array([x, y, s * z])))
+        robot.add_frame(f"{side}_pushrod_hip", f"hip_flexion_{side}", pin.SE3(np.eye(3), np.array([hx, hy, s * hz])))
+        rod = jiminy.DistanceConstraint(f"{side}_pushrod_tarsus", f"{side}_pushrod_hip")
+        rod.baumgarte_freq = float(cfg.rod.baumgarte_freq)
+        robot.add_constraint(f"pushrod_{side}", rod)
+    # gym_jiminy keeps the bottom corners of each toe's bounding box
+    robot.remove_contact_points([n for n in robot.contact_frame_names if int(n.split("_")[-1]) in (0, 1, 4, 5)])
+    sim.rods = [f"pushrod_{side}" for side in ("left", "right")]
+    return sim
+
+
+def _configure(sim, cfg: JiminyConfig, timestep: float) -> None:
+    """The engine's rates, its friction, no telemetry; the motors' velocity limit, and their
+    friction off (their damping is the internal dynamics', so that events can scale it)."""
+    opts = sim.engine.get_options()
+    opts["stepper"]["controllerUpdatePeriod"] = float(timestep)
+    opts["stepper"]["sensorsUpdatePeriod"] = float(timestep)
+    for key in list(opts["telemetry"]):
+        if key.startswith("enable"):
+            opts["telemetry"][key] = False
+    if cfg.friction is not None:
+        opts["contacts"]["friction"] = float(cfg.friction)
+    sim.engine.set_options(opts)
+    for motor in sim.robot.motors:
+        mo = motor.get_options()
+        mo["enableVelocityLimit"] = bool(cfg.motor_velocity_limit)
+        mo["enableFriction"] = False
+        motor.set_options(mo)
+
+
+# ---------------------------------------------------------------------- the map
+class JointMap:
+    """``env.jiminy.joints`` resolved on both models: for each mapped joint of ours its qpos and
+    dof, and its Jiminy joint's q index, width (1, or 2 for a (cos, sin) joint), v index (-1 where
+    the Jiminy model locked the joint: it reads ``offset`` and velocity 0), sign and offset."""
+
+    def __init__(self, cfg: JiminyConfig, layout: RobotLayout, pm) -> None:
+        robot = layout.robot
+        need = [j for j in (*robot.motors, *robot.passive_joints) if j not in cfg.joints]
+        if need:
+            raise ConfigError(f"env.jiminy.joints maps no Jiminy joint to {', '.join(need)} "
+                              "(every motor and observed passive joint needs one)")
+        unknown = [j for j in cfg.joints if j not in layout.joint_qpos]
+        if unknown:
+            raise ConfigError(f"env.jiminy.joints: the {robot.name} model has no joint {unknown[0]!r}")
+        self.names = list(cfg.joints)
+        self.mj_qpos = np.array([layout.joint_qpos[n] for n in self.names], dtype=int)
+        self.mj_dof = np.array([layout.joint_dof[n] for n in self.names], dtype=int)
+        self.sign = np.array([float(cfg.joints[n].sign) for n in self.names])
+        self.offset = np.array([float(cfg.joints[n].offset) for n in self.names])
+        if not np.all(np.abs(self.sign) == 1.0):
+            raise ConfigError("env.jiminy.joints: every sign must be +1 or -1")
+        self.jiminy = [str(cfg.joints[n].joint) for n in self.names]
+        self.jq = np.full(len(self.names), -1)
+        self.jnq = np.zeros(len(self.names), dtype=int)
+        self.jv = np.full(len(self.names), -1)
+        self.jid = np.zeros(len(self.names), dtype=int)
+        for k, name in enumerate(self.jiminy):
+            if not pm.existJointName(name):
+                continue           # locked (a reduced model), or a typo: checked by the caller
+            jid = pm.getJointId(name)
+            joint = pm.joints[jid]
+            if joint.nv != 1 or joint.nq not in (1, 2):
+                raise ConfigError(f"env.jiminy.joints: {name} is not a 1-dof joint")
+            self.jid[k], self.jq[k], self.jnq[k], self.jv[k] = jid, joint.idx_q, joint.nq, joint.idx_v
+        self.live = self.jv >= 0
+        self.index = {n: k for k, n in enumerate(self.names)}
+        root = pm.joints[1]
+        if pm.names[1] != "root_joint" or root.nq != 7 or root.idx_q != 0:
+            raise ConfigError("the Jiminy model must have its free-flyer first (root_joint, q[0:7], v[0:6])")
+        self.pos, self.quat = layout.pelvis_qpos_pos, layout.pelvis_qpos_quat
+        self.lin, self.ang = layout.pelvis_dof_lin, layout.pelvis_dof_ang
+
+    def angles(self, q: np.ndarray) -> np.ndarray:
+        """The mapped Jiminy joints' angles (locked ones 0)."""
+        out = np.zeros(len(self.names))
+        for k in np.flatnonzero(self.live):
+            a = self.jq[k]
+            out[k] = math.atan2(q[a + 1], q[a]) if self.jnq[k] == 2 else q[a]
+        return out
+
+    def to_jiminy(self, qpos: np.ndarray, qvel: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
+        """Our (qpos, qvel) into Jiminy's (q, v), in place (q's other entries kept)."""
+        w, x, y, z = qpos[self.quat]
+        q[0:3] = qpos[self.pos]
+        q[3:7] = (x, y, z, w)
+        rot = quat.to_matrix(qpos[self.quat])
+        v[0:3] = rot.T @ qvel[self.lin]
+        v[3:6] = qvel[self.ang]
+        theta = (qpos[self.mj_qpos] - self.offset) * self.sign
+        for k in np.flatnonzero(self.live):
+            a = self.jq[k]
+            if self.jnq[k] == 2:
+                q[a], q[a + 1] = math.cos(theta[k]), math.sin(theta[k])
+            else:
+                q[a] = theta[k]
+            v[self.jv[k]] = qvel[self.mj_dof[k]] * self.sign[k]
+
+    def from_jiminy(self, q: np.ndarray, v: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """Jiminy's (q, v) into our (qpos, qvel), in place (their unmapped entries kept); returns
+        the base's rotation matrix."""
+        qpos[self.pos] = q[0:3]
+        qpos[self.quat] = quat.canonical(np.array([q[6], q[3], q[4], q[5]]))
+        rot = quat.to_matrix(qpos[self.quat])
+        qvel[self.lin] = rot @ v[0:3]
+        qvel[self.ang] = v[3:6]
+        qpos[self.mj_qpos] = self.sign * self.angles(q) + self.offset
+        jv = np.where(self.live, self.jv, 0)
+        qvel[self.mj_dof] = np.where(self.live, self.sign * v[jv], 0.0)
+        return rot
+
+
+# ---------------------------------------------------------------------- the robots
+class JiminyRobot:
+    """``num`` Jiminy simulations of the robot, one ``Simulator`` each, behind the interface of
+    :class:`~srbm.env.sim.BatchedRobot` (see the module docstring)."""
+
+    def __init__(self, model, layout: RobotLayout, num: int, *, kp, kd, substeps: int, foot_point,
+                 cfg: JiminyConfig, max_joint_velocity: float = 1e3) -> None:
+        jiminy, pin, _ = jiminy_modules()
+        self._pin = pin
+        self.base = model                 # MuJoCo: the layout's, the mirror's, the step length's (opt.timestep)
+        self.layout = layout
+        self.num = int(num)
+        self.cfg = cfg
+        self.dt = float(model.opt.timestep)
+        self.models = [model] * self.num              # the mirror: unchanged by randomization
+        self.datas = [mujoco.MjData(model) for _ in range(self.num)]
+        self.base_substeps = int(substeps)
+        self.substeps = np.full(self.num, self.base_substeps, dtype=int)
+        self.latency_substeps = 0
+        self.foot_point = np.asarray(foot_point, float)
+        self.max_joint_velocity = float(max_joint_velocity)
+        robot = layout.robot
+        from srbm.env.robot import nominal_qpos
+
+        self.nominal_qpos = nominal_qpos(model, robot)
+        self.nominal_motor = self.nominal_qpos[layout.motor_qpos].copy()
+        self.body_id = {model.body(b).name: b for b in range(model.nbody)}
+        self._body_of_geom = model.geom_bodyid.tolist()
+        self._foot_bodies = set(int(b) for b in layout.foot_body)
+
+        builder = JIMINY_MODELS.get(str(cfg.model))
+        self.sims = []
+        for _ in range(self.num):
+            sim = builder(cfg, self.dt)
+            _configure(sim, cfg, self.dt)
+            self.sims.append(sim)
+        jr = self.sims[0].robot
+        pm = jr.pinocchio_model
+        self.map = JointMap(cfg, layout, pm)
+        missing = [self.map.jiminy[k] for k in np.flatnonzero(~self.map.live)
+                   if self.map.names[k] in robot.motors or self.map.jiminy[k] not in _LOCKABLE.get(str(cfg.model), ())]
+        if missing:
+            raise ConfigError(f"env.jiminy.joints: the Jiminy {cfg.model} has no joint {missing[0]!r}")
+        bad = [n for n in cfg.springs if not pm.existJointName(n)]
+        if bad:
+            raise ConfigError(f"env.jiminy.springs: the Jiminy {cfg.model} has no joint {bad[0]!r}")
+        for name in (cfg.base_frame, *cfg.foot_frames):
+            if not pm.existFrame(name):
+                raise ConfigError(f"env.jiminy: the Jiminy {cfg.model} has no frame {name!r}")
+        if len(cfg.foot_frames) != len(layout.foot_body):
+            raise ConfigError(f"env.jiminy.foot_frames needs one frame per foot ({len(layout.foot_body)})")
+
+        # motors: in our order, their Jiminy command slot, gear, q and v index, map sign / offset
+        rows = [self.map.index[m] for m in robot.motors]
+        self._m_sign, self._m_offset = self.map.sign[rows], self.map.offset[rows]
+        self._mq, self._mv = self.map.jq[rows], self.map.jv[rows]
+        slot = {int(mo.joint_index): k for k, mo in enumerate(jr.motors)}
+        try:
+            self._slot = np.array([slot[int(self.map.jid[r])] for r in rows])
+        except KeyError:
+            raise ConfigError("env.jiminy.joints: a motor of ours maps to a Jiminy joint without a motor") from None
+        self._gear = np.array([jr.motors[s].get_options()["mechanicalReduction"] for s in self._slot])
+        self.kp, self.kd = np.asarray(kp, float), np.asarray(kd, float)
+        self.torque_limit = np.asarray(layout.torque_limit, float)
+        self._targets = np.zeros((self.num, len(rows)))         # Jiminy's joint angles
+        # the internal dynamics: damping of every damped dof, springs
+        nv = pm.nv
+        damping = np.zeros(nv)
+        for s, mo in zip(self._slot, self._mv):
+            damping[mo] = abs(float(jr.motors[s].get_options()["frictionViscousPositive"]))
+        springs = [(pm.joints[pm.getJointId(n)], c) for n, c in cfg.springs.items()]
+        for joint, c in springs:
+            damping[joint.idx_v] = float(c.damping)
+        self.base_damping = damping
+        self._damping = np.tile(damping, (self.num, 1))
+        self._spring_q = np.array([j.idx_q for j, _ in springs], dtype=int)
+        self._spring_nq = np.array([j.nq for j, _ in springs], dtype=int)
+        self._spring_v = np.array([j.idx_v for j, _ in springs], dtype=int)
+        self._spring_k = np.array([float(c.stiffness) for _, c in springs])
+        self._spring_rest = np.array([float(c.rest) for _, c in springs])
+        self._damped = np.flatnonzero(damping > 0)
+        # masses: each link's theoretical inertia, scaled per robot at its reset
+        self.base_inertias = [pin.Inertia(jr.pinocchio_model_th.inertias[j]) for j in range(pm.njoints)]
+        self._mass_factor = np.ones((self.num, pm.njoints))
+        self._inertia_factor = np.ones((self.num, pm.njoints))
+        self.link_of_body = self._links(model, pm)
+        self.base_friction = float(self.sims[0].engine.get_options()["contacts"]["friction"])
+        self._friction = np.full(self.num, self.base_friction)
+        # pushes: the mirror's xfrc_applied on our base body, at Jiminy's base CoM
+        self._wrench = np.zeros((self.num, 6))
+        base_inertia = pm.inertias[1]
+        for i, sim in enumerate(self.sims):
+            sim.robot.add_frame("srbm_base_com", cfg.base_frame, pin.SE3(np.eye(3), np.array(base_inertia.lever)))
+            sim.robot.controller = jiminy.FunctionalController(self._pd(i), self._internal(i))
+            sim.register_profile_force("srbm_base_com", self._push(i), self.dt)
+
+        pm = self.sims[0].robot.pinocchio_model
+        self._base_fid = pm.getFrameId(cfg.base_frame)
+        self._foot_fid = [pm.getFrameId(n) for n in cfg.foot_frames]
+        foot_joint = [pm.frames[f].parent for f in self._foot_fid]
+        self._contact = [(int(idx), foot_joint.index(pm.frames[idx].parent))
+                         for idx in self.sims[0].robot.contact_frame_indices
+                         if pm.frames[idx].parent in foot_joint]
+        self._pdata = [pin.Data(s.robot.pinocchio_model) for s in self.sims]
+        self._q = [pin.neutral(pm) for _ in range(self.num)]
+        self._v = [np.zeros(pm.nv) for _ in range(self.num)]
+        # the foot orientations standing with the base level, heading +x; each foot point's height
+        # above its lowest contact point there
+        q, v = pin.neutral(pm), np.zeros(pm.nv)
+        stand = self.nominal_qpos.copy()
+        stand[layout.pelvis_qpos_quat] = [1, 0, 0, 0]
+        self.map.to_jiminy(stand, np.zeros(model.nv), q, v)
+        data = self._pdata[0]
+        pin.framesForwardKinematics(pm, data, q)
+        self.foot_quat_nominal = np.array([self._quat(data.oMf[f].rotation) for f in self._foot_fid])
+        self.rest_offset = np.array([data.oMf[f].act(self.foot_point)[2]
+                                     - min(data.oMf[c].translation[2] for c, g in self._contact if g == k)
+                                     for k, f in enumerate(self._foot_fid)])
+        self._diverged_since = np.zeros(self.num, dtype=bool)
+
+    def _links(self, model, pm) -> dict[int, int]:
+        """Our body id -> the Jiminy joint whose link it is: the base's free-flyer, and each mapped
+        joint's body (bodies Jiminy lacks or merged by a lock have none)."""
+        links = {int(self.layout.pelvis_body): 1}
+        for k, name in enumerate(self.map.names):
+            if self.map.live[k]:
+                links[int(model.jnt_bodyid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)])] = int(self.map.jid[k])
+        return links
+
+    @staticmethod
+    def _quat(rot: np.ndarray) -> np.ndarray:
+        return quat.from_matrix(rot)
+
+    # ------------------------------------------------------------------ the controller
+    def _pd(self, i: int):
+        targets, kp, kd, limit = self._targets[i], self.kp, self.kd, self.torque_limit
+        mq, mv, slot, gear = self._mq, self._mv, self._slot, self._gear
+
+        def compute_command(t, q, v, sensors, command):
+            """Every ``timestep`` (held in between): the joint PD torque, clipped to our motor
+            limits, as the motor-side command Jiminy takes (it multiplies by the gear)."""
+            tau = kp * (targets - q[mq]) - kd * v[mv]
+            np.clip(tau, -limit, limit, out=tau)
+            command[slot] = tau / gear
+        return compute_command
+
+    def _internal(self, i: int):
+        damping, damped = self._damping[i], self._damped
+        sq, snq, sv, k, rest = self._spring_q, self._spring_nq, self._spring_v, self._spring_k, self._spring_rest
+
+        def internal_dynamics(t, q, v, sensors, u):
+            """Every integration step: joint damping and the springs, as generalised forces."""
+            u[damped] = -damping[damped] * v[damped]
+            for n in range(len(sq)):
+                a = sq[n]
+                theta = math.atan2(q[a + 1], q[a]) if snq[n] == 2 else q[a]
+                u[sv[n]] -= k[n] * (theta - rest[n])
+        return internal_dynamics
+
+    def _push(self, i: int):
+        wrench = self._wrench[i]
+
+        def force(t, q, v, f):
+            f[:] = wrench
+        return force
+
+    def ctrl_for(self, targets: np.ndarray) -> np.ndarray:
+        """Our joint set-points (N, motors) as the Jiminy joints' angles."""
+        return (np.asarray(targets, float) - self._m_offset) * self._m_sign
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, targets: np.ndarray) -> np.ndarray:
+        """Advance every robot by one policy step towards ``targets`` (N, motors); (N,) True where
+        the simulation diverged."""
+        new = self.ctrl_for(targets)
+        diverged = np.zeros(self.num, dtype=bool)
+        pelvis = self.layout.pelvis_body
+        for i, sim in enumerate(self.sims):
+            self._wrench[i] = self.datas[i].xfrc_applied[pelvis]
+            try:
+                nstep = int(self.substeps[i])
+                late = min(self.latency_substeps, nstep - 1) if self.latency_substeps else 0
+                if late:
+                    sim.engine.step(late * self.dt)        # the previous step's set-points still hold
+                self._targets[i] = new[i]
+                sim.engine.step((nstep - late) * self.dt)
+                state = sim.engine.robot_states[0]
+                q, v = state.q, state.v
+                bad = not (np.isfinite(q).all() and float(np.abs(v).max()) <= self.max_joint_velocity)
+            except Exception:  # noqa: BLE001 - a broken simulation must never stop a collector
+                bad = True
+            if bad:
+                diverged[i] = True
+                self._park(i)
+            else:
+                self._q[i][:], self._v[i][:] = q, v
+        return diverged
+
+    def _start(self, i: int, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        sim = self.sims[i]
+        if sim.is_simulation_running:
+            sim.stop()
+        self._apply_parameters(i)
+        q, v = self._q[i], self._v[i]
+        self.map.to_jiminy(qpos, qvel, q, v)
+        sim.start(q, v)
+        if self.cfg.rod.length is not None:
+            for name in sim.rods:
+                sim.robot.constraints.user[name].reference_distance = float(self.cfg.rod.length)
+        self._pdata[i] = self._pin.Data(sim.robot.pinocchio_model)
+        state = sim.engine.robot_states[0]
+        q[:], v[:] = state.q, state.v
+
+    def _apply_parameters(self, i: int) -> None:
+        """Robot ``i``'s randomized masses and friction, before its simulation starts."""
+        pin = self._pin
+        sim = self.sims[i]
+        th = sim.robot.pinocchio_model_th
+        for j in range(1, len(self.base_inertias)):
+            Y = self.base_inertias[j]
+            m, c = float(self._mass_factor[i, j]), float(self._inertia_factor[i, j])
+            th.inertias[j] = pin.Inertia(Y.mass * m, Y.lever, Y.inertia * c)
+        opts = sim.engine.get_options()
+        if opts["contacts"]["friction"] != self._friction[i]:
+            opts["contacts"]["friction"] = float(self._friction[i])
+            sim.engine.set_options(opts)
+
+    def _park(self, i: int) -> None:
+        """A diverged robot back in the nominal pose (finite readings until its reset)."""
+        self._targets[i] = self.ctrl_for(self.nominal_motor[None])[0]
+        self._wrench[i] = 0.0
+        try:
+            self._start(i, self.nominal_qpos, np.zeros(self.base.nv))
+        except Exception:  # noqa: BLE001
+            self._q[i][:] = 0.0
+            self._v[i][:] = 0.0
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, i: int, qpos: np.ndarray, qvel: np.ndarray, targets: np.ndarray) -> None:
+        self._targets[i] = self.ctrl_for(np.asarray(targets, float)[None])[0]
+        data = self.datas[i]
+        data.xfrc_applied[:] = 0.0
+        self._wrench[i] = 0.0
+        self._start(i, np.asarray(qpos, float), np.asarray(qvel, float))
+
+    def place(self, i: int, qpos: np.ndarray, com_xy: np.ndarray, clearance: float) -> np.ndarray:
+        """``qpos`` with the base moved so that Jiminy's CoM is above ``com_xy`` and its lowest
+        foot contact point ``clearance`` above the floor."""
+        pin = self._pin
+        pm = self.sims[i].robot.pinocchio_model
+        data = pin.Data(pm)
+        q, v = pin.neutral(pm), np.zeros(pm.nv)
+        qpos = np.array(qpos, float)
+        self.map.to_jiminy(qpos, np.zeros(self.base.nv), q, v)
+        com = pin.centerOfMass(pm, data, q)
+        pin.updateFramePlacements(pm, data)
+        low = min(data.oMf[c].translation[2] for c, _ in self._contact)
+        pos = self.layout.pelvis_qpos_pos
+        qpos[pos[0]] += com_xy[0] - com[0]
+        qpos[pos[1]] += com_xy[1] - com[1]
+        qpos[pos[2]] += clearance - low
+        return qpos
+
+    # ------------------------------------------------------------------ reading
+    def read(self) -> StepState:
+        pin = self._pin
+        n, lay = self.num, self.layout
+        nq, nv = self.base.nq, self.base.nv
+        qpos = np.tile(self.nominal_qpos, (n, 1))
+        qvel = np.zeros((n, nv))
+        rot = np.zeros((n, 3, 3))
+        com, com_vel, angmom = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        foot_pos, foot_vel = np.zeros((n, 2, 3)), np.zeros((n, 2, 3))
+        foot_quat, foot_grf = np.zeros((n, 2, 4)), np.zeros((n, 2, 3))
+        floor_contact = np.zeros((n, self.base.nbody), dtype=bool)
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for i, sim in enumerate(self.sims):
+            q, v = self._q[i], self._v[i]
+            pm, data = sim.robot.pinocchio_model, self._pdata[i]
+            rot[i] = self.map.from_jiminy(q, v, qpos[i], qvel[i])
+            pin.forwardKinematics(pm, data, q, v)
+            pin.updateFramePlacements(pm, data)
+            com[i] = pin.centerOfMass(pm, data, q, v)
+            com_vel[i] = data.vcom[0]
+            angmom[i] = pin.computeCentroidalMomentum(pm, data, q, v).angular
+            for k, fid in enumerate(self._foot_fid):
+                M = data.oMf[fid]
+                arm = M.rotation @ self.foot_point
+                foot_pos[i, k] = M.translation + arm
+                vel = pin.getFrameVelocity(pm, data, fid, lwa)
+                foot_vel[i, k] = vel.linear + np.cross(vel.angular, arm)
+                foot_quat[i, k] = self._quat(M.rotation)
+            forces = sim.robot.contact_forces
+            for c, (idx, k) in enumerate(self._contact):
+                foot_grf[i, k] += data.oMf[idx].rotation @ forces[c].linear
+            # the mirror: our model in this state, for drawing and for the non-foot floor contacts
+            mirror = self.datas[i]
+            mirror.qpos[:] = qpos[i]
+            mirror.qvel[:] = qvel[i]
+            mujoco.mj_kinematics(self.base, mirror)
+            mujoco.mj_collision(self.base, mirror)
+            floor = lay.floor_geom
+            for g1, g2 in mirror.contact.geom[:mirror.ncon].tolist():
+                other = g2 if g1 == floor else g1 if g2 == floor else -1
+                if other >= 0 and self._body_of_geom[other] not in self._foot_bodies:
+                    floor_contact[i, self._body_of_geom[other]] = True
+        force = np.sqrt((foot_grf * foot_grf).sum(axis=-1))
+        floor_contact[:, lay.foot_body] = force > 0
+        quat_base = qpos[:, lay.pelvis_qpos_quat]
+        return StepState(
+            qpos=qpos, qvel=qvel, pelvis_pos=qpos[:, lay.pelvis_qpos_pos].copy(), pelvis_quat=quat_base.copy(),
+            pelvis_rot=rot, pelvis_angvel=qvel[:, lay.pelvis_dof_ang].copy(),
+            com=com, com_vel=com_vel, angmom=angmom,
+            foot_pos=foot_pos, foot_vel=foot_vel, foot_quat=foot_quat, foot_force=force, foot_grf=foot_grf,
+            foot_height=foot_pos[..., 2] - self.rest_offset, floor_contact=floor_contact,
+            joint_dof=lay.joint_dof, foot_quat_nominal=self.foot_quat_nominal, body_id=self.body_id,
+        )
+
+
+_LOCKABLE = {"cassie": ("knee_to_shin_left", "knee_to_shin_right")}   # joints a model may lock (read 0)
+
+
+# ---------------------------------------------------------------------- randomization
+for _name in SHARED_EVENTS:
+    JIMINY_EVENT_TERMS.register(_name)(EVENT_TERMS.get(_name))
+
+
+def _uniform(rng: np.random.Generator, lo_hi, size=None):
+    from srbm.env.randomization import _uniform as uniform
+
+    return uniform(rng, lo_hi, size)
+
+
+@JIMINY_EVENT_TERMS.register("ground_friction")
+def ground_friction(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.35, 1.1)) -> None:  # noqa: A002
+    """Jiminy's contact friction coefficient ~ U(range) (MuJoCo's: the floor's and the feet's)."""
+    sim._friction[i] = _uniform(rng, range)
+
+
+@JIMINY_EVENT_TERMS.register("body_mass")
+def body_mass(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.5, 1.5), bodies=None,  # noqa: A002
+              per_element: bool = True, scale_inertia: bool = True) -> None:
+    """The mass (and with ``scale_inertia`` the inertia) of the Jiminy link of each of ``bodies``
+    (ours; null: every robot body) times f ~ U(range), drawn as on MuJoCo; bodies without a link
+    in Jiminy (the rods, springs, crank) leave their draw unused."""
+    model = sim.base
+    if bodies is None:
+        ids = sim.layout.robot_bodies
+    else:
+        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies])
+        if np.any(ids < 0):
+            raise KeyError(f"unknown bodies in {list(bodies)}")
+    factor = np.broadcast_to(_uniform(rng, range, size=len(ids) if per_element else None), (len(ids),))
+    for b, f in zip(ids.tolist(), factor.tolist()):
+        link = sim.link_of_body.get(int(b))
+        if link is not None:
+            sim._mass_factor[i, link] = f
+            sim._inertia_factor[i, link] = f if scale_inertia else 1.0
+
+
+@JIMINY_EVENT_TERMS.register("joint_damping")
+def joint_damping(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.5, 3.5), joints=None,  # noqa: A002
+                  per_element: bool = True) -> None:
+    """Jiminy's damping of each mapped joint among ``joints`` (null: every joint of ours) times
+    f ~ U(range), drawn per dof of ours as on MuJoCo."""
+    dofs = sim.layout.dofs_of(joints)
+    factor = np.broadcast_to(_uniform(rng, range, size=len(dofs) if per_element else None), (len(dofs),))
+    jmap = sim.map
+    where = {int(d): k for k, d in enumerate(jmap.mj_dof) if jmap.live[k]}
+    damping = sim._damping[i]
+    for d, f in zip(dofs.tolist(), factor.tolist()):
+        k = where.get(int(d))
+        if k is not None:
+            jv = jmap.jv[k]
+            damping[jv] = sim.base_damping[jv] * f
+
+
+def unsupported_events(randomization_cfg) -> list[str]:
+    """The declared event terms (``name (func)``) the Jiminy backend cannot apply."""
+    from srbm.env.manager import plain
+
+    terms = (plain(randomization_cfg or {}) or {}).get("terms") or {}
+    return [f"{name} ({spec.get('func')})" for name, spec in terms.items()
+            if isinstance(spec, dict) and str(spec.get("func")) not in JIMINY_EVENT_TERMS]
+
+
+# ---------------------------------------------------------------------- the environment
+class JiminyLocomotionEnv(LocomotionEnv):
+    """:class:`~srbm.env.locomotion_env.LocomotionEnv` on :class:`JiminyRobot`s."""
+
+    event_terms = JIMINY_EVENT_TERMS
+
+    def __init__(self, env_cfg, reward_cfg, randomization_cfg, provider, **kwargs) -> None:
+        jiminy_modules()
+        cfg = as_config(EnvConfig, env_cfg)
+        refused = unsupported_events(randomization_cfg)
+        if refused:
+            raise ConfigError(f"env.backend=jiminy cannot apply the randomization terms {', '.join(refused)}: "
+                              f"they edit a MuJoCo model (it applies {', '.join(sorted(JIMINY_EVENT_TERMS))})")
+        if cfg.terrain.enabled:
+            raise ConfigError("env.backend=jiminy has a flat floor only: env.terrain.enabled=false")
+        if kwargs.get("model") is not None:
+            raise ConfigError("env.backend=jiminy builds its robot from env.jiminy, not from a MuJoCo model")
+        if not cfg.jiminy.joints:
+            raise ConfigError("env.backend=jiminy needs env.jiminy's joint map: choose env/sim=jiminy")
+        super().__init__(env_cfg, reward_cfg, randomization_cfg, provider, **kwargs)
+
+    def _make_sim(self, model, *, kp: np.ndarray, kd: np.ndarray, substeps: int) -> JiminyRobot:
+        return JiminyRobot(model, self.layout, self.num_envs, kp=kp, kd=kd, substeps=substeps,
+                           foot_point=self.foot_point, cfg=self.cfg.jiminy,
+                           max_joint_velocity=float(self.cfg.sim.max_joint_velocity))
