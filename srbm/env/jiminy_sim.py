@@ -320,7 +320,9 @@ class JiminyRobot:
         for i, sim in enumerate(self.sims):
             sim.robot.add_frame("srbm_base_com", cfg.base_frame, pin.SE3(np.eye(3), np.array(base_inertia.lever)))
             sim.robot.controller = jiminy.FunctionalController(self._pd(i), self._internal(i))
-            sim.register_profile_force("srbm_base_com", self._push(i), self.dt)
+            # continuous (evaluated at every Euler step, i.e. every timestep): a period equal to the
+            # controller's makes jiminy_py 1.8.13's next step hang after engine.set_options (friction)
+            sim.register_profile_force("srbm_base_com", self._push(i), 0.0)
 
         pm = self.sims[0].robot.pinocchio_model
         self._base_fid = pm.getFrameId(cfg.base_frame)

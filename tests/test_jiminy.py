@@ -1,0 +1,137 @@
+"""The Jiminy backend (issue 28, ``env/sim=jiminy``, srbm/env/jiminy_sim.py): the joint map of
+conf/env/sim/jiminy.yaml gives the policy the same observation in both simulators, and the
+environment runs closed loop on Jiminy. Skipped without the jiminy extra
+(``pip install -e '.[jiminy]'``), except the check that its absence is a one-line config error."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from hydra import compose as hydra_compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+
+from conftest import REPO, cassie_xml
+from env_fixtures import compose as env_compose
+from srbm import Library, rotations
+from srbm.app import execute
+from srbm.env import make_env
+from srbm.errors import ConfigError
+
+SKIP = "the jiminy extra is not installed (pip install -e '.[jiminy]'): no Jiminy backend to test"
+FIXED = ["env.init.joint_noise=0", "env.init.velocity_noise=0", "env.init.angular_velocity_noise=0",
+         "env.command.speed=1.0", "env.init.random_phase=false"]
+# The URDF's link offsets are cassie.xml's rounded to 0.1 mm (0.4348 vs 0.43476 m): the foot
+# points differ by up to 6e-5 m. Everything else in the observation is the mapped state itself.
+FOOT_TOL = 1e-4       # m
+STATE_TOL = 1e-6
+
+
+def _jiminy():
+    pytest.importorskip("jiminy_py", reason=SKIP)
+    pytest.importorskip("gym_jiminy.envs", reason=SKIP)
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    """A one-speed running library with full-body states (its reference frames)."""
+    _jiminy()
+    root = tmp_path_factory.mktemp("jiminylib")
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = hydra_compose(config_name="config", overrides=[
+            "library=run_speeds", "library.values=[1.0]", "output.recording=false", "output.plots=false",
+            f"library.dir={root / 'lib'}", f"robot.mjcf={cassie_xml()}"])
+    GlobalHydra.instance().clear()
+    assert execute(cfg, root / "job")[0] == 0
+    return Library.load(root / "lib")
+
+
+def _env(library, sim: str, randomization: str = "none", *overrides, num_envs: int = 1):
+    cfg = env_compose("reference", randomization, [f"env/sim={sim}", *FIXED, *overrides])
+    return make_env(cfg.env, cfg.reward, cfg.randomization, library, mjcf=cassie_xml(), num_envs=num_envs, seed=0)
+
+
+@pytest.fixture(scope="module")
+def envs(library):
+    return _env(library, "paper"), _env(library, "jiminy")
+
+
+def _observe(env, qpos, qvel):
+    env.sim.reset(0, qpos, qvel, env.sim.nominal_motor)
+    state = env._state(env._prev_action, env._prev_action)
+    return env._observe(state)[0].astype(float), state
+
+
+def _states(library, env):
+    ref = library.reference(1.0)
+    frame = ref.at(0.3 * ref.period)    # mid-stride: one foot loaded, one in the air, moving
+    nv = env.sim.base.nv
+    return {"standing": (env.sim.nominal_qpos.copy(), np.zeros(nv)),
+            "reference": (np.asarray(frame["qpos"], float), np.asarray(frame["qvel"], float))}
+
+
+@pytest.mark.parametrize("pose", ["standing", "reference"])
+def test_the_same_state_gives_the_same_observation_in_both_engines(library, envs, pose):
+    mj, jm = envs
+    qpos, qvel = _states(library, mj)[pose]
+    obs_mj, s_mj = _observe(mj, qpos, qvel)
+    obs_jm, s_jm = _observe(jm, qpos, qvel)
+    assert obs_mj.shape == obs_jm.shape == (44,)
+    feet = np.zeros(44, bool)
+    for block, sl in mj.obs_slices.items():
+        feet[sl] = "foot" in block
+    assert feet.sum() == 6
+    np.testing.assert_allclose(obs_jm[~feet], obs_mj[~feet], atol=STATE_TOL, rtol=0)
+    np.testing.assert_allclose(obs_jm[feet], obs_mj[feet], atol=FOOT_TOL, rtol=0)
+    # the feet in the world, their orientations and the velocity of the foot points
+    np.testing.assert_allclose(s_jm.foot_pos, s_mj.foot_pos, atol=FOOT_TOL, rtol=0)
+    assert rotations.angle(s_jm.foot_quat, s_mj.foot_quat).max() < 1e-5
+    np.testing.assert_allclose(s_jm.foot_vel, s_mj.foot_vel, atol=1e-3, rtol=0)
+    # the pose set is the pose read back, in our joint order and conventions
+    mapped = [mj.layout.joint_qpos[n] for n in jm.sim.map.names]
+    np.testing.assert_allclose(s_jm.qpos[0, mapped], qpos[mapped], atol=STATE_TOL)
+
+
+def test_the_models_masses_differ_as_documented(envs):
+    """Not mapped (srbm/env/jiminy_sim.py): the URDF lacks the rods' and springs' bodies."""
+    import pinocchio as pin
+
+    mj, jm = envs
+    mass = pin.computeTotalMass(jm.sim.sims[0].robot.pinocchio_model)
+    assert abs(float(mj.sim.base.body_mass.sum()) - mass - 1.428) < 0.01
+
+
+def test_the_env_on_jiminy_passes_torchrl_checks_and_steps(library):
+    from torchrl.envs.utils import check_env_specs
+
+    env = _env(library, "jiminy", "paper", num_envs=2)
+    check_env_specs(env, seed=0)
+    td = env.reset()
+    assert td["observation"].shape == (2, 44)
+    # the paper's randomization applies in Jiminy: friction and masses drawn per robot
+    sims = env.sim.sims
+    friction = [s.engine.get_options()["contacts"]["friction"] for s in sims]
+    assert all(0.35 <= f <= 1.1 for f in friction) and friction[0] != friction[1]
+    pelvis = [s.robot.pinocchio_model.inertias[1].mass for s in sims]
+    assert pelvis[0] != pelvis[1] and all(0.5 * 10.33 <= m <= 1.5 * 10.33 for m in pelvis)
+    for _ in range(5):
+        out = env.step_arrays(np.zeros((2, 10)))
+        assert np.isfinite(out["observation"]).all() and not out["diverged"].any()
+    assert (env.episode_time > 0.1).all()
+
+
+def test_events_that_edit_a_mujoco_model_are_refused(library):
+    _jiminy()
+    with pytest.raises(ConfigError, match=r"terrain \(terrain\)"):
+        _env(library, "jiminy", "robust", "env.terrain.enabled=true")
+
+
+def test_without_jiminy_the_backend_is_a_config_error(monkeypatch):
+    """Runs everywhere: srbm itself never imports Jiminy; asking for it without the extra fails
+    with one line that says what to install."""
+    monkeypatch.setitem(sys.modules, "jiminy_py", None)     # `import jiminy_py` raises ImportError
+    cfg = env_compose("reference", "none", ["env/sim=jiminy"])
+    with pytest.raises(ConfigError, match=r"pip install -e '\.\[jiminy\]'"):
+        make_env(cfg.env, cfg.reward, cfg.randomization, None, mjcf=cassie_xml())
