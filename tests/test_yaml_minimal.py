@@ -28,6 +28,8 @@ YAMLS = sorted(CONF.rglob("*.yaml"))
 # field of another schema (conf/env/sim/<name>.yaml is merged into env.sim, an EnvConfig.sim).
 TYPED_BY_PACKAGE = {"env/sim": SimConfig}
 assert typing.get_type_hints(EnvConfig)["sim"] is SimConfig
+# ... unless its `# @package` header puts it elsewhere (conf/env/sim/jiminy.yaml: the whole env)
+TYPED_BY_HEADER = {"env": EnvConfig}
 
 # Keys Hydra reads from the primary config itself, not from the schema.
 HYDRA_KEYS = {"config.yaml": {"defaults", "hydra"}}
@@ -116,6 +118,9 @@ def _targets(rel: str, doc: dict) -> list[tuple[type, dict, str]]:
     """``(schema class, the part of the YAML it types, its label)`` for one YAML."""
     body = {k: v for k, v in doc.items() if k not in HYDRA_KEYS.get(rel, {"defaults"})}
     group = str(Path(rel).parent)
+    header = re.match(r"#\s*@package\s+(\S+)", (CONF / rel).read_text())
+    if group in TYPED_BY_PACKAGE and header and header.group(1) in TYPED_BY_HEADER:
+        return [(TYPED_BY_HEADER[header.group(1)], body, "")]
     if group in TYPED_BY_PACKAGE:
         return [(TYPED_BY_PACKAGE[group], body, "")]
     out = []
