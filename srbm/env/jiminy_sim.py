@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any, Callable
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -62,7 +62,6 @@ from srbm.env.sim import StepState, _cross
 from srbm.errors import ConfigError
 from srbm.registry import Registry
 
-JIMINY_MODELS: Registry[Callable[..., Any]] = Registry("Jiminy model")
 JIMINY_EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term (jiminy backend)")
 # events that touch no MuJoCo model (the step length, the mirror's xfrc_applied, the commands)
 SHARED_EVENTS = ("policy_rate", "push", "random_pushes", "speed_step", "speed_changes")
@@ -80,48 +79,61 @@ def jiminy_modules():
     return jiminy, pin, jiminy_py
 
 
-# ---------------------------------------------------------------------- the Jiminy models
-@JIMINY_MODELS.register("cassie")
-def cassie_simulator(cfg: JiminyConfig, timestep: float):
-    """gym_jiminy_zoo's Cassie as gym_jiminy builds it (``gym_jiminy/envs/cassie.py``): the URDF
-    with a free-flyer, its hardware file (motors, sensors, the toe meshes' bounding boxes as
-    contact points, 4 of 8 kept per foot) and options file (explicit Euler, constraint contacts),
-    the achilles rods as distance constraints; the knee-spring joints not in ``cfg.springs``
-    locked at 0 (gym_jiminy locks both). The controller and the sensors run every ``timestep``."""
+# ---------------------------------------------------------------------- the Jiminy robot
+def build_simulator(cfg: JiminyConfig):
+    """A Jiminy ``Simulator`` of the robot ``cfg`` describes, built as gym_jiminy builds its
+    robots: the URDF with a free-flyer, ``cfg.locked`` joints removed (locked at 0), the hardware
+    file (motors, sensors, contact points on the colliding bodies' mesh bounding boxes, of
+    which ``contact_corners`` are kept), the options file, ``cfg.rods`` as distance constraints."""
     jiminy, pin, _ = jiminy_modules()
     from importlib.resources import files
 
     from jiminy_py.robot import load_hardware_description_file
     from jiminy_py.simulator import Simulator
 
+    missing = [k for k in ("package", "urdf", "base_frame") if not getattr(cfg, k)]
+    if missing:
+        raise ConfigError(f"env.jiminy.{missing[0]} is not set (env/sim=jiminy sets it)")
     try:
-        data = str(files("gym_jiminy.envs") / "data/bipedal_robots/cassie")
+        root = files(str(cfg.package))
     except ModuleNotFoundError:
-        raise ConfigError("the Jiminy Cassie needs gym_jiminy_zoo: pip install -e '.[jiminy]'") from None
-    urdf = os.path.join(data, "cassie.urdf")
+        raise ConfigError(f"env.jiminy.package: no Python package {cfg.package!r}; "
+                          "pip install -e '.[jiminy]'") from None
+    paths = {k: str(root / getattr(cfg, k)) for k in ("urdf", "hardware", "options") if getattr(cfg, k)}
+    for key, path in paths.items():
+        if not os.path.isfile(path):
+            raise ConfigError(f"env.jiminy.{key}: no file {path}")
+    urdf = paths["urdf"]
     pm, cm, vm = jiminy.build_models_from_urdf(urdf, has_freeflyer=True, build_visual_model=True,
-                                               mesh_package_dirs=[data])
-    lock = [n for n in ("knee_to_shin_left", "knee_to_shin_right") if n not in cfg.springs]
-    if lock:
-        pm, (cm, vm) = pin.buildReducedModel(pm, [cm, vm], [pm.getJointId(n) for n in lock], pin.neutral(pm))
+                                               mesh_package_dirs=[os.path.dirname(urdf)])
+    both = sorted(set(cfg.locked) & set(cfg.springs))
+    if both:
+        raise ConfigError(f"env.jiminy: {both[0]} is both locked and a spring")
+    unknown = [n for n in (*cfg.locked, *cfg.springs) if not pm.existJointName(n)]
+    if unknown:
+        raise ConfigError(f"env.jiminy: the URDF has no joint {unknown[0]!r}")
+    if cfg.locked:
+        pm, (cm, vm) = pin.buildReducedModel(pm, [cm, vm], [pm.getJointId(n) for n in cfg.locked],
+                                             pin.neutral(pm))
     robot = jiminy.Robot()
     robot.initialize(pm, cm, vm)
-    load_hardware_description_file(robot, os.path.join(data, "cassie_hardware.toml"),
-                                   avoid_instable_collisions=True, verbose=False)
+    if "hardware" in paths:
+        load_hardware_description_file(robot, paths["hardware"], avoid_instable_collisions=True, verbose=False)
     sim = Simulator(robot)
-    sim.import_options(os.path.join(data, "cassie_options.toml"))
+    if "options" in paths:
+        sim.import_options(paths["options"])
     robot = sim.robot
-    x, y, z = (float(v) for v in cfg.rod.tarsus_point)
-    hx, hy, hz = (float(v) for v in cfg.rod.hip_point)
-    for side, s in (("left", 1.0), ("right", -1.0)):     # the right leg mirrored through the x-y plane
-        robot.add_frame(f"{side}_pushrod_tarsus", f"{side}_tarsus", pin.SE3(np.eye(3), np.array([x, y, s * z])))
-        robot.add_frame(f"{side}_pushrod_hip", f"hip_flexion_{side}", pin.SE3(np.eye(3), np.array([hx, hy, s * hz])))
-        rod = jiminy.DistanceConstraint(f"{side}_pushrod_tarsus", f"{side}_pushrod_hip")
-        rod.baumgarte_freq = float(cfg.rod.baumgarte_freq)
-        robot.add_constraint(f"pushrod_{side}", rod)
-    # gym_jiminy keeps the bottom corners of each toe's bounding box
-    robot.remove_contact_points([n for n in robot.contact_frame_names if int(n.split("_")[-1]) in (0, 1, 4, 5)])
-    sim.rods = [f"pushrod_{side}" for side in ("left", "right")]
+    for name, rod in cfg.rods.items():
+        for end, frame, point in (("a", rod.frame_a, rod.point_a), ("b", rod.frame_b, rod.point_b)):
+            if not robot.pinocchio_model.existFrame(str(frame)):
+                raise ConfigError(f"env.jiminy.rods.{name}.frame_{end}: the URDF has no frame {frame!r}")
+            robot.add_frame(f"srbm_rod_{name}_{end}", str(frame), pin.SE3(np.eye(3), np.asarray(point, float)))
+        constraint = jiminy.DistanceConstraint(f"srbm_rod_{name}_a", f"srbm_rod_{name}_b")
+        constraint.baumgarte_freq = float(rod.baumgarte_freq)
+        robot.add_constraint(f"srbm_rod_{name}", constraint)
+    if cfg.contact_corners is not None:     # Jiminy names them <body>_<k>_BoundingBox_<corner>
+        keep = {int(c) for c in cfg.contact_corners}
+        robot.remove_contact_points([n for n in robot.contact_frame_names if int(n.split("_")[-1]) not in keep])
     return sim
 
 
@@ -256,25 +268,21 @@ class JiminyRobot:
         self._body_of_geom = model.geom_bodyid.tolist()
         self._foot_bodies = set(int(b) for b in layout.foot_body)
 
-        builder = JIMINY_MODELS.get(str(cfg.model))
         self.sims = []
         for _ in range(self.num):
-            sim = builder(cfg, self.dt)
+            sim = build_simulator(cfg)
             _configure(sim, cfg, self.dt)
             self.sims.append(sim)
         jr = self.sims[0].robot
         pm = jr.pinocchio_model
         self.map = JointMap(cfg, layout, pm)
         missing = [self.map.jiminy[k] for k in np.flatnonzero(~self.map.live)
-                   if self.map.names[k] in robot.motors or self.map.jiminy[k] not in _LOCKABLE.get(str(cfg.model), ())]
+                   if self.map.names[k] in robot.motors or self.map.jiminy[k] not in cfg.locked]
         if missing:
-            raise ConfigError(f"env.jiminy.joints: the Jiminy {cfg.model} has no joint {missing[0]!r}")
-        bad = [n for n in cfg.springs if not pm.existJointName(n)]
-        if bad:
-            raise ConfigError(f"env.jiminy.springs: the Jiminy {cfg.model} has no joint {bad[0]!r}")
+            raise ConfigError(f"env.jiminy.joints: the Jiminy robot has no joint {missing[0]!r}")
         for name in (cfg.base_frame, *cfg.foot_frames):
             if not pm.existFrame(name):
-                raise ConfigError(f"env.jiminy: the Jiminy {cfg.model} has no frame {name!r}")
+                raise ConfigError(f"env.jiminy: the Jiminy robot has no frame {name!r}")
         if len(cfg.foot_frames) != len(layout.foot_body):
             raise ConfigError(f"env.jiminy.foot_frames needs one frame per foot ({len(layout.foot_body)})")
 
@@ -434,9 +442,9 @@ class JiminyRobot:
         q, v = self._q[i], self._v[i]
         self.map.to_jiminy(qpos, qvel, q, v)
         sim.start(q, v)
-        if self.cfg.rod.length is not None:
-            for name in sim.rods:
-                sim.robot.constraints.user[name].reference_distance = float(self.cfg.rod.length)
+        for name, rod in self.cfg.rods.items():       # start() took each length from q
+            if rod.length is not None:
+                sim.robot.constraints.user[f"srbm_rod_{name}"].reference_distance = float(rod.length)
         self._pdata[i] = self._pin.Data(sim.robot.pinocchio_model)
         state = sim.engine.robot_states[0]
         q[:], v[:] = state.q, state.v
@@ -545,9 +553,6 @@ class JiminyRobot:
             foot_height=foot_pos[..., 2] - self.rest_offset, floor_contact=floor_contact,
             joint_dof=lay.joint_dof, foot_quat_nominal=self.foot_quat_nominal, body_id=self.body_id,
         )
-
-
-_LOCKABLE = {"cassie": ("knee_to_shin_left", "knee_to_shin_right")}   # joints a model may lock (read 0)
 
 
 # ---------------------------------------------------------------------- randomization

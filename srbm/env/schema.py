@@ -130,31 +130,37 @@ class JiminySpringConfig:
 
 @dataclass
 class JiminyRodConfig:
-    """The closed loop of each leg as a Jiminy distance constraint between a point on the tarsus
-    and a point on the thigh (Cassie's achilles rod; gym_jiminy's "pushrod")."""
+    """A closed loop as a Jiminy distance constraint between a point on each of two frames
+    (Cassie's achilles rod: gym_jiminy's "pushrod")."""
 
-    length: Optional[float] = None                 # m; null: the distance in the episode's start state
-    tarsus_point: list[float] = field(default_factory=lambda: [-0.12, 0.03, 0.005])   # left leg, tarsus frame
-    hip_point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.045])         # left leg, thigh frame
-    baumgarte_freq: float = 20.0                   # Hz, the constraint's stabilisation
+    frame_a: str = MISSING                       # a Jiminy frame ...
+    point_a: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])   # ... and the point in it (m)
+    frame_b: str = MISSING
+    point_b: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    length: Optional[float] = None               # m; null: the distance in the episode's start state
+    baumgarte_freq: float = 20.0                 # Hz, the constraint's stabilisation
 
 
 @dataclass
 class JiminyConfig:
-    """The Jiminy backend's model and its map onto ours (``env.backend=jiminy``;
-    ``conf/env/sim/jiminy.yaml`` fills it for Cassie; srbm/env/jiminy_sim.py)."""
+    """The Jiminy backend's robot and its map onto ours (``env.backend=jiminy``;
+    ``conf/env/sim/jiminy.yaml`` fills it; srbm/env/jiminy_sim.py). The files are resources of an
+    installed Python package (``package``), relative to it."""
 
-    model: str = "cassie"        # srbm.env.jiminy_sim.JIMINY_MODELS: the Jiminy robot to build
-    base_frame: str = "pelvis"   # the Jiminy frame of our base body (the free-flyer's)
+    package: Optional[str] = None      # e.g. gym_jiminy.envs (gym_jiminy_zoo's robots)
+    urdf: Optional[str] = None         # the robot (its meshes are found beside it)
+    hardware: Optional[str] = None     # jiminy's hardware file: motors, sensors, the colliding bodies
+    options: Optional[str] = None      # jiminy's options file: the engine's stepper and contact model
+    contact_corners: Optional[list[int]] = None   # bounding-box corners kept as contact points; null: all 8
+    base_frame: Optional[str] = None   # the Jiminy frame of our base body (the free-flyer's)
     # our joint (robot.model's names) -> its Jiminy joint, sign and offset; every motor and
     # every observed passive joint must be here
     joints: dict[str, JiminyJointConfig] = field(default_factory=dict)
     foot_frames: list[str] = field(default_factory=list)   # Jiminy frames of robot.foot_bodies, in order
-    # Jiminy joints kept as spring-dampers; the model's other passive joints that are not in
-    # `joints` are locked
-    springs: dict[str, JiminySpringConfig] = field(default_factory=dict)
-    rod: JiminyRodConfig = field(default_factory=JiminyRodConfig)
-    friction: Optional[float] = None    # ground friction coefficient; null: the model's (options file)
+    locked: list[str] = field(default_factory=list)        # Jiminy joints locked at 0 (a mapped one reads its offset)
+    springs: dict[str, JiminySpringConfig] = field(default_factory=dict)   # Jiminy joints as spring-dampers
+    rods: dict[str, JiminyRodConfig] = field(default_factory=dict)        # distance constraints
+    friction: Optional[float] = None    # ground friction coefficient; null: the options file's
     motor_velocity_limit: bool = True   # Jiminy's motor torque-speed derating (false: constant torque limit)
 
 
