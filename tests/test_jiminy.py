@@ -9,13 +9,9 @@ import sys
 
 import numpy as np
 import pytest
-from hydra import compose as hydra_compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
-
-from conftest import REPO, cassie_xml
+from conftest import cassie_xml
 from env_fixtures import compose as env_compose
 from srbm import Library, rotations
-from srbm.app import execute
 from srbm.env import make_env
 from srbm.errors import ConfigError
 
@@ -34,18 +30,10 @@ def _jiminy():
 
 
 @pytest.fixture(scope="module")
-def library(tmp_path_factory):
-    """A one-speed running library with full-body states (its reference frames)."""
+def library(reference_library):
+    """The session's small running library (conftest.py): its reference frames."""
     _jiminy()
-    root = tmp_path_factory.mktemp("jiminylib")
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-        cfg = hydra_compose(config_name="config", overrides=[
-            "library=run_speeds", "library.values=[1.0]", "output.recording=false", "output.plots=false",
-            f"library.dir={root / 'lib'}", f"robot.mjcf={cassie_xml()}"])
-    GlobalHydra.instance().clear()
-    assert execute(cfg, root / "job")[0] == 0
-    return Library.load(root / "lib")
+    return Library.load(reference_library)
 
 
 def _env(library, sim: str, randomization: str = "none", *overrides, num_envs: int = 1):

@@ -58,7 +58,8 @@ from srbm.env.events import EVENT_TERMS
 from srbm.env.locomotion_env import LocomotionEnv, as_config
 from srbm.env.robot import RobotLayout
 from srbm.env.schema import EnvConfig, JiminyConfig
-from srbm.env.sim import StepState, _cross
+from srbm.env.randomization import _uniform, event_bodies
+from srbm.env.sim import StepState
 from srbm.errors import ConfigError
 from srbm.registry import Registry
 
@@ -503,7 +504,7 @@ class JiminyRobot:
     def read(self) -> StepState:
         pin = self._pin
         n, lay = self.num, self.layout
-        nq, nv = self.base.nq, self.base.nv
+        nv = self.base.nv
         qpos = np.tile(self.nominal_qpos, (n, 1))
         qvel = np.zeros((n, nv))
         rot = np.zeros((n, 3, 3))
@@ -560,12 +561,6 @@ for _name in SHARED_EVENTS:
     JIMINY_EVENT_TERMS.register(_name)(EVENT_TERMS.get(_name))
 
 
-def _uniform(rng: np.random.Generator, lo_hi, size=None):
-    from srbm.env.randomization import _uniform as uniform
-
-    return uniform(rng, lo_hi, size)
-
-
 @JIMINY_EVENT_TERMS.register("ground_friction")
 def ground_friction(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.35, 1.1)) -> None:  # noqa: A002
     """Jiminy's contact friction coefficient ~ U(range) (MuJoCo's: the floor's and the feet's)."""
@@ -578,13 +573,7 @@ def body_mass(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.5, 1.
     """The mass (and with ``scale_inertia`` the inertia) of the Jiminy link of each of ``bodies``
     (ours; null: every robot body) times f ~ U(range), drawn as on MuJoCo; bodies without a link
     in Jiminy (the rods, springs, crank) leave their draw unused."""
-    model = sim.base
-    if bodies is None:
-        ids = sim.layout.robot_bodies
-    else:
-        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies])
-        if np.any(ids < 0):
-            raise KeyError(f"unknown bodies in {list(bodies)}")
+    ids = event_bodies(sim, bodies)
     factor = np.broadcast_to(_uniform(rng, range, size=len(ids) if per_element else None), (len(ids),))
     for b, f in zip(ids.tolist(), factor.tolist()):
         link = sim.link_of_body.get(int(b))

@@ -72,16 +72,21 @@ def joint_damping(sim, i: int, rng: np.random.Generator, range=(0.5, 3.5), joint
     sim.models[i].dof_damping[dofs] = sim.base.dof_damping[dofs] * factor
 
 
+def event_bodies(sim, bodies) -> np.ndarray:
+    """The body ids of ``bodies`` (names) in the sim's model; None: every robot body."""
+    if bodies is None:
+        return sim.layout.robot_bodies
+    ids = np.array([mujoco.mj_name2id(sim.base, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies])
+    if np.any(ids < 0):
+        raise KeyError(f"unknown bodies in {list(bodies)}")
+    return ids
+
+
 @EVENT_TERMS.register("body_mass")
 def body_mass(sim, i: int, rng: np.random.Generator, range=(0.5, 1.5), bodies=None,  # noqa: A002
               per_element: bool = True, scale_inertia: bool = True) -> None:
     model = sim.models[i]
-    if bodies is None:
-        ids = sim.layout.robot_bodies
-    else:
-        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies])
-        if np.any(ids < 0):
-            raise KeyError(f"unknown bodies in {list(bodies)}")
+    ids = event_bodies(sim, bodies)
     factor = _uniform(rng, range, size=len(ids) if per_element else None)
     model.body_mass[ids] = sim.base.body_mass[ids] * factor
     if scale_inertia:
