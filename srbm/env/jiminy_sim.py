@@ -210,10 +210,11 @@ class JointMap:
 
     def to_jiminy(self, qpos: np.ndarray, qvel: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
         """Our (qpos, qvel) into Jiminy's (q, v), in place (q's other entries kept)."""
-        w, x, y, z = qpos[self.quat]
+        unit = qpos[self.quat] / np.linalg.norm(qpos[self.quat])
+        w, x, y, z = unit
         q[0:3] = qpos[self.pos]
         q[3:7] = (x, y, z, w)
-        rot = quat.to_matrix(qpos[self.quat])
+        rot = quat.to_matrix(unit)
         v[0:3] = rot.T @ qvel[self.lin]
         v[3:6] = qvel[self.ang]
         theta = (qpos[self.mj_qpos] - self.offset) * self.sign
