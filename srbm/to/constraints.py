@@ -400,16 +400,17 @@ class StanceYaw:
                 nlp.add_at_least(f"stance_yaw[{mv.index}:{mv.mode.name}]", ca.vertcat(*rows), 0.0)
 
 
-def build_terms(constraints_cfg) -> list:
-    """Instantiate the enabled terms of a config mapping ``name -> {term, **params}``: all but
-    those that are off (a beyond-the-paper term whose robot numbers, ``robot.limits``, are absent:
-    :func:`off_terms`)."""
-    return [t for t in _instantiate(constraints_cfg) if not _is_off(t)]
+def split_terms(constraints_cfg) -> tuple[list, list[str]]:
+    """``(terms, off)``: the instantiated terms of a config mapping ``name -> {term, **params}``
+    that apply, and the names of those that are off (a beyond-the-paper term whose robot
+    numbers, ``robot.limits``, are absent). Each term is built once."""
+    terms = _instantiate(constraints_cfg)
+    return [t for t in terms if not _is_off(t)], [t.term_name for t in terms if _is_off(t)]
 
 
 def off_terms(constraints_cfg) -> list[str]:
     """The terms of ``constraints_cfg`` that are off: the robot has no numbers for them."""
-    return [t.term_name for t in _instantiate(constraints_cfg) if _is_off(t)]
+    return split_terms(constraints_cfg)[1]
 
 
 def _is_off(term) -> bool:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from srbm.to.constraints import build_terms, off_terms
+from srbm.to.constraints import split_terms
 from srbm.to.maneuvers import CompiledManeuver, Frame, ModeGuess, compile_maneuver
 from srbm.to.solver_config import SolverConfig
 from srbm.to.transcription import STATE_SIZE, RobotParams, Transcription
@@ -90,8 +90,8 @@ class ManeuverProblem:
         self.objective = {"term": spec.pop("term", None) or "force_squared_integral", **spec}
         self.nlp = Transcription(self.maneuver.modes, knots, robot, self.maneuver.parameter_names,
                                  objective_term=self.objective["term"], objective_params=spec)
-        self.terms = build_terms(constraints_cfg)
-        self.terms_off = off_terms(constraints_cfg)   # beyond-the-paper terms without the robot's numbers
+        # the terms that apply, and the beyond-the-paper ones off for want of the robot's numbers
+        self.terms, self.terms_off = split_terms(constraints_cfg)
         self.constraint_settings = {t.term_name: {k: v for k, v in vars(t).items()} for t in self.terms}
         self._duration_term = next((t for t in self.terms if t.term_name == "mode_duration"), None)
         headings, starts = self.maneuver.headings(self.nlp.params)
