@@ -206,10 +206,7 @@ def nominal_qpos(model, robot: RobotModel | None = None) -> np.ndarray:
 def foot_site_point(model, layout: RobotLayout) -> np.ndarray:
     """The robot's point foot in its foot body's frame (3,): the offset of its foot sites
     (``robot.foot_sites``), which must sit on the foot bodies at the same offset in both feet."""
-    robot = layout.robot
-    if len(robot.foot_sites) != 2:
-        raise ConfigError(f"robot.model.foot_sites of the {robot.name} must name two sites (left, right), "
-                          f"not {robot.foot_sites}; or set env.observation.foot_point")
+    robot = layout.robot            # two foot sites: RobotModel.check
     points = []
     for site, body in zip(robot.foot_sites, layout.foot_body):
         s = _id(model, mujoco.mjtObj.mjOBJ_SITE, site, robot)
