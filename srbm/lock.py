@@ -26,6 +26,8 @@ def _holder(path: Path) -> str:
         info = json.loads(path.read_text() or "{}")
     except (OSError, ValueError):
         return "another process"
+    if not isinstance(info, dict) or info.get("pid") is None:   # taken, its details not yet written
+        return "another process"
     return (f"pid {info.get('pid')} on {info.get('host')} since {info.get('since')}"
             f" ({' '.join(info.get('argv', []))[:120]})")
 

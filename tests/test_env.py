@@ -411,6 +411,28 @@ def test_randomization_changes_exactly_the_declared_quantities(provider):
             assert round(b / 1.05) <= env.sim.substeps[i] <= round(b / 0.95)
 
 
+def test_joint_stiffness_scales_the_named_springs_only(provider):
+    """``joint_stiffness`` (issue 28's stiff-heel run): the heel springs' stiffness times the draw,
+    every other joint's untouched; null joints: every sprung joint (knee and heel)."""
+    def with_term(params):
+        cfg = compose("reference", "none")
+        rand = OmegaConf.to_container(cfg.randomization)
+        rand["terms"]["springs"] = {"func": "joint_stiffness", "params": params}
+        return make_env(cfg.env, cfg.reward, rand, provider, mjcf=MJCF, num_envs=1, seed=0)
+
+    env = with_term({"range": [10.0, 10.0], "joints": ["left-heel-spring", "right-heel-spring"]})
+    env.reset()
+    base, model = env.sim.base, env.sim.models[0]
+    heels = [mujoco.mj_name2id(base, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("left-heel-spring", "right-heel-spring")]
+    np.testing.assert_allclose(model.jnt_stiffness[heels], 12500.0)
+    others = np.setdiff1d(np.arange(base.njnt), heels)
+    np.testing.assert_array_equal(model.jnt_stiffness[others], base.jnt_stiffness[others])
+    assert np.count_nonzero(base.jnt_stiffness[others]) == 2                  # the knee springs, 1500
+    every = with_term({"range": [0.5, 0.5]})
+    every.reset()
+    np.testing.assert_allclose(every.sim.models[0].jnt_stiffness, 0.5 * base.jnt_stiffness)
+
+
 def test_command_focus_draws_that_share_of_speeds_from_its_range(provider):
     plain = build(compose("reference", "none"), provider, num_envs=1)
     focus = build(compose("reference", "none", ["env.command.focus_range=[3.0,3.5]",

@@ -91,6 +91,50 @@ def test_the_models_masses_differ_as_documented(envs):
     assert abs(float(mj.sim.base.body_mass.sum()) - mass - 1.428) < 0.01
 
 
+def test_matches_take_the_mujoco_models_values(library, envs):
+    """``env.jiminy.match`` (the one-at-a-time runs of conf/robustness/sim_gap.yaml): the rotor
+    inertias, the damping and the masses become cassie.xml's. The masses are lumped in the standing
+    pose, so there the whole robot's mass and CoM equal MuJoCo's."""
+    import pinocchio as pin
+
+    mj, _ = envs
+    env = _env(library, "jiminy", "none", "env.jiminy.match=[rotor_inertia,masses,joint_damping]")
+    env.reset()
+    sim = env.sim
+    pm = sim.sims[0].robot.pinocchio_model
+    base = mj.sim.base
+    motors = [sim.map.index[m] for m in sim.layout.robot.motors]
+    np.testing.assert_allclose(pm.rotorInertia[sim.map.jv[motors]], base.dof_armature[sim.map.mj_dof[motors]], rtol=1e-9)
+    live = np.flatnonzero(sim.map.live)
+    np.testing.assert_allclose(sim.base_damping[sim.map.jv[live]], base.dof_damping[sim.map.mj_dof[live]])
+    assert pin.computeTotalMass(pm) == pytest.approx(float(base.body_mass.sum()), abs=1e-9)
+    qpos, qvel = _states(library, mj)["standing"]
+    _, s_mj = _observe(mj, qpos, qvel)
+    _, s_jm = _observe(env, qpos, qvel)
+    np.testing.assert_allclose(s_jm.com, s_mj.com, atol=1e-4)     # the URDF's rounded link offsets
+
+
+def test_a_bad_match_or_contact_option_is_one_line(library):
+    _jiminy()
+    from srbm.registry import UnknownName
+
+    with pytest.raises(UnknownName, match="rotor_inertia"):
+        _env(library, "jiminy", "none", "env.jiminy.match=[rotor_inertias]")
+    with pytest.raises(ConfigError, match="no contact option 'stifness'"):
+        _env(library, "jiminy", "none", "+env.jiminy.contacts={stifness: 1.0}")
+
+
+def test_joint_stiffness_scales_the_jiminy_knee_springs(library):
+    """The MuJoCo term's draws, applied to the springs Jiminy has (the heel's has no joint there)."""
+    _jiminy()
+    rand = {"name": "springs", "terms": {"springs": {"func": "joint_stiffness", "params": {"range": [2.0, 2.0]}}}}
+    cfg = env_compose("reference", "none", ["env/sim=jiminy", *FIXED])
+    env = make_env(cfg.env, cfg.reward, rand, library, mjcf=cassie_xml(), num_envs=1, seed=0)
+    env.reset()
+    np.testing.assert_allclose(env.sim._spring_k_now[0], 2.0 * env.sim._spring_k)
+    assert sorted(env.sim.spring_of_joint) == ["left-shin", "right-shin"]
+
+
 def test_the_env_on_jiminy_passes_torchrl_checks_and_steps(library):
     from torchrl.envs.utils import check_env_specs
 
@@ -123,3 +167,19 @@ def test_without_jiminy_the_backend_is_a_config_error(monkeypatch):
     cfg = env_compose("reference", "none", ["env/sim=jiminy"])
     with pytest.raises(ConfigError, match=r"pip install -e '\.\[jiminy\]'"):
         make_env(cfg.env, cfg.reward, cfg.randomization, None, mjcf=cassie_xml())
+
+
+def test_the_mirror_closes_the_loops_jiminy_lacks(library, envs):
+    """The achilles rods, foot cranks and plantar rods of the mirror (the drawing) follow the legs:
+    in a mid-stride reference frame they come out as the reference's own, to 3 mrad."""
+    mj, jm = envs
+    qpos, qvel = _states(library, mj)["reference"]
+    loops = jm.sim.loops
+    assert loops.active and len(loops.dofs) == 10          # 2 x (ball 3 + crank 1 + plantar rod 1)
+    for _ in range(3):                                     # from the standing values, then warm
+        _, state = _observe(jm, qpos, qvel)
+    hinge = [int(mj.sim.base.joint(f"{side}-{part}").qposadr[0])
+             for side in ("left", "right") for part in ("foot-crank", "plantar-rod")]
+    np.testing.assert_allclose(state.qpos[0, hinge], qpos[hinge], atol=3e-3)
+    r, _ = loops.residual(jm.sim.datas[0])
+    assert np.abs(r).max() < 1e-4

@@ -119,6 +119,22 @@ def test_a_second_library_writer_names_the_holder(tmp_path, compose, capsys):
     assert not (lib / "index.json").exists()
 
 
+def test_a_holder_that_has_not_written_its_details_is_another_process(tmp_path):
+    """Two runs starting together: the second can read the lock before the first has written who
+    it is (an empty file); it says "another process", not "pid None on None"."""
+    import fcntl
+
+    from srbm.errors import Busy
+
+    lock = tmp_path / "lib" / ".lock"
+    lock.parent.mkdir()
+    with open(lock, "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(Busy, match="being written by another process;"):
+            with directory_lock(lock.parent, timeout_s=0):
+                pass
+
+
 def test_concurrent_library_builds_lose_nothing(tmp_path):
     """The multirun of the issue: two configs, one directory, at the same time. One builds;
     the other waits for the lock and is then refused (another config); the library is whole."""

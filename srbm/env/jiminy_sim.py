@@ -20,8 +20,9 @@ Read from Jiminy, each step: the base pose and velocities, the mapped joints, th
 its velocity and the angular momentum about it (of Jiminy's masses), the foot points
 (``env.observation.foot_point`` in the foot frames) and their velocities, and the contact forces
 of the floor on each foot (the sum over that foot's contact points). Our joints that the Jiminy
-model lacks (the achilles-rod ball, heel spring, foot crank, plantar rod) read their standing
-values and zero velocity. A *mirror* MuJoCo model (``models[i]``, ``datas[i]``) is posed in the
+model lacks read zero velocity; the heel spring its standing value (rigid, as in Jiminy), the
+achilles-rod ball, foot crank and plantar rod the angles that close cassie.xml's loops in the
+mapped state (:class:`MirrorLoops`). A *mirror* MuJoCo model (``models[i]``, ``datas[i]``) is posed in the
 mapped state after every step: it serves the drawings (``datas[i].xpos``) and
 ``floor_contact`` of the bodies other than the feet (Jiminy's only colliding bodies are the
 feet, so a fallen pelvis goes through its floor; the mirror's geoms say when ours would touch).
@@ -33,7 +34,8 @@ Randomization (``JIMINY_EVENT_TERMS``): ``policy_rate``, ``push``, ``random_push
 friction; ``body_mass`` scales the mass (and inertia) of the Jiminy link of each of our bodies
 that has one (bodies Jiminy lacks draw their factor and leave it unused, so the draws match
 MuJoCo's); ``joint_damping`` scales Jiminy's damping of each mapped joint (motors 1 N m s/rad,
-springs theirs, the tarsus none). Every other event edits a MuJoCo model (``terrain``):
+springs theirs, the tarsus none); ``joint_stiffness`` scales the Jiminy springs' stiffness (the
+heel spring, which Jiminy lacks, draws and leaves its factor). Every other event edits a MuJoCo model (``terrain``):
 :class:`JiminyLocomotionEnv` refuses it, and ``env.terrain``, by name.
 
 Differences between the models that this map does not close (values read off both models):
@@ -42,6 +44,10 @@ achilles rod, heel spring, foot crank, plantar rod bodies), no heel spring (the 
 the tarsus), the reflected rotor inertias (0.2 vs 0.038-0.093 kg m^2), the motors' torque-speed
 derating (``env.jiminy.motor_velocity_limit``), no passive joint damping but the knee spring's,
 the contact model (hard constraints, 4 points per foot, friction 0.5 unless set).
+``env.jiminy.match`` closes some of them one at a time, taking the MuJoCo model's values
+(``MUJOCO_MATCHES``: ``rotor_inertia``, ``masses``, ``joint_damping``);
+``env.jiminy.motor_velocity_limit=false`` drops the derating and ``env.jiminy.contacts`` sets the
+contact model (conf/robustness/sim_gap.yaml runs each, docs/jiminy.md reports them).
 """
 
 from __future__ import annotations
@@ -149,6 +155,13 @@ def _configure(sim, cfg: JiminyConfig, timestep: float) -> None:
             opts["telemetry"][key] = False
     if cfg.friction is not None:
         opts["contacts"]["friction"] = float(cfg.friction)
+    contacts = dict(cfg.contacts or {})
+    unknown = sorted(set(contacts) - set(opts["contacts"]))
+    if unknown:
+        raise ConfigError(f"env.jiminy.contacts: Jiminy has no contact option {unknown[0]!r} "
+                          f"(it has {', '.join(sorted(opts['contacts']))})")
+    for key, value in contacts.items():
+        opts["contacts"][key] = type(opts["contacts"][key])(value)
     sim.engine.set_options(opts)
     for motor in sim.robot.motors:
         mo = motor.get_options()
@@ -240,6 +253,73 @@ class JointMap:
         return rot
 
 
+class MirrorLoops:
+    """The mirror's joints that the Jiminy model lacks and that close a loop of the MuJoCo model
+    (Cassie's achilles-rod ball joint, foot crank and plantar rod), solved so that the model's
+    connect constraints hold in the mapped state: damped Gauss-Newton on the anchors' distance,
+    from the previous solution (one or two iterations a step). Without it they would read their
+    standing values and the drawing would show the rods off the legs. Sprung joints among them
+    (the heel spring, rigid in Jiminy) keep their standing value; nothing else changes."""
+
+    def __init__(self, model: mujoco.MjModel, mapped: list[str], base_body: int, nominal_qpos: np.ndarray,
+                 num: int, tol: float = 1e-5, iterations: int = 6) -> None:
+        self.model = model
+        self.eqs = [e for e in range(model.neq)
+                    if model.eq_type[e] == mujoco.mjtEq.mjEQ_CONNECT and model.eq_active0[e]]
+        width = {int(mujoco.mjtJoint.mjJNT_BALL): (4, 3), int(mujoco.mjtJoint.mjJNT_HINGE): (1, 1),
+                 int(mujoco.mjtJoint.mjJNT_SLIDE): (1, 1)}        # (qpos, dofs)
+        joints = [j for j in range(model.njnt)          # the base's own joints (cassie.xml: 3 slides, a ball) are mapped
+                  if int(model.jnt_type[j]) in width and model.jnt_stiffness[j] == 0
+                  and int(model.jnt_bodyid[j]) != int(base_body)
+                  and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) not in set(mapped)]
+        qpos = [np.arange(model.jnt_qposadr[j], model.jnt_qposadr[j] + width[int(model.jnt_type[j])][0]) for j in joints]
+        dofs = [np.arange(model.jnt_dofadr[j], model.jnt_dofadr[j] + width[int(model.jnt_type[j])][1]) for j in joints]
+        self.qpos = np.concatenate(qpos).astype(int) if joints else np.zeros(0, int)
+        self.dofs = np.concatenate(dofs).astype(int) if joints else np.zeros(0, int)
+        self.active = bool(self.eqs) and len(self.dofs) > 0
+        self.values = np.tile(nominal_qpos[self.qpos], (num, 1))
+        self.tol, self.iterations = float(tol), int(iterations)
+        self._jac = np.zeros((3, model.nv))
+        self._step = np.zeros(model.nv)
+
+    def residual(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The connect anchors' offsets (3 per constraint) and their Jacobian in the loop dofs
+        (``data`` after mj_kinematics and mj_comPos)."""
+        m, jac = self.model, self._jac
+        r, J = [], []
+        for e in self.eqs:
+            ends = []
+            for body, anchor in ((m.eq_obj1id[e], m.eq_data[e, 0:3]), (m.eq_obj2id[e], m.eq_data[e, 3:6])):
+                point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ anchor
+                mujoco.mj_jac(m, data, jac, None, point, body)
+                ends.append((point, jac[:, self.dofs].copy()))
+            r.append(ends[0][0] - ends[1][0])
+            J.append(ends[0][1] - ends[1][1])
+        return np.concatenate(r), np.vstack(J)
+
+    def close(self, i: int, data: mujoco.MjData) -> float:
+        """Robot ``i``'s loop joints solved in ``data`` (its mapped joints set); the largest
+        anchor offset left (m)."""
+        if not self.active:
+            return 0.0
+        m = self.model
+        data.qpos[self.qpos] = self.values[i]
+        worst = math.inf
+        for _ in range(self.iterations):
+            mujoco.mj_kinematics(m, data)
+            mujoco.mj_comPos(m, data)
+            r, J = self.residual(data)
+            worst = float(np.abs(r).max())
+            if worst < self.tol:
+                break
+            step = -J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(len(r)), r)
+            self._step[:] = 0.0
+            self._step[self.dofs] = step * min(1.0, 0.5 / max(float(np.abs(step).max()), 1e-12))
+            mujoco.mj_integratePos(m, data.qpos, self._step, 1.0)
+        self.values[i] = data.qpos[self.qpos]
+        return worst
+
+
 # ---------------------------------------------------------------------- the robots
 class JiminyRobot:
     """``num`` Jiminy simulations of the robot, one ``Simulator`` each, behind the interface of
@@ -267,6 +347,7 @@ class JiminyRobot:
         self.nominal_qpos = nominal_qpos(model, robot)
         self.nominal_motor = self.nominal_qpos[layout.motor_qpos].copy()
         self.body_id = {model.body(b).name: b for b in range(model.nbody)}
+        self.loops = MirrorLoops(model, list(cfg.joints), layout.pelvis_body, self.nominal_qpos, self.num)
         self._body_of_geom = model.geom_bodyid.tolist()
         self._foot_bodies = set(int(b) for b in layout.foot_body)
 
@@ -315,6 +396,9 @@ class JiminyRobot:
         self._spring_nq = np.array([j.nq for j, _ in springs], dtype=int)
         self._spring_v = np.array([j.idx_v for j, _ in springs], dtype=int)
         self._spring_k = np.array([float(c.stiffness) for _, c in springs])
+        self._spring_k_now = np.tile(self._spring_k, (self.num, 1))   # per robot (joint_stiffness)
+        ours = {str(c.joint): n for n, c in cfg.joints.items()}
+        self.spring_of_joint = {ours[name]: n for n, name in enumerate(cfg.springs) if name in ours}
         self._spring_rest = np.array([float(c.rest) for _, c in springs])
         self._damped = np.flatnonzero(damping > 0)
         # masses: each link's theoretical inertia, scaled per robot at its reset
@@ -324,9 +408,11 @@ class JiminyRobot:
         self.link_of_body = self._links(model, pm)
         self.base_friction = float(self.sims[0].engine.get_options()["contacts"]["friction"])
         self._friction = np.full(self.num, self.base_friction)
+        for name in cfg.match:            # differences closed: the MuJoCo model's values instead
+            MUJOCO_MATCHES.get(str(name))(self, model)
         # pushes: the mirror's xfrc_applied on our base body, at Jiminy's base CoM
         self._wrench = np.zeros((self.num, 6))
-        base_inertia = pm.inertias[1]
+        base_inertia = self.base_inertias[1]
         for i, sim in enumerate(self.sims):
             sim.robot.add_frame("srbm_base_com", cfg.base_frame, pin.SE3(np.eye(3), np.array(base_inertia.lever)))
             sim.robot.controller = jiminy.FunctionalController(self._pd(i), self._internal(i))
@@ -386,7 +472,7 @@ class JiminyRobot:
 
     def _internal(self, i: int):
         damping, damped = self._damping[i], self._damped
-        sq, snq, sv, k, rest = self._spring_q, self._spring_nq, self._spring_v, self._spring_k, self._spring_rest
+        sq, snq, sv, k, rest = self._spring_q, self._spring_nq, self._spring_v, self._spring_k_now[i], self._spring_rest
 
         def internal_dynamics(t, q, v, sensors, u):
             """Every integration step: joint damping and the springs, as generalised forces."""
@@ -537,6 +623,8 @@ class JiminyRobot:
             mirror = self.datas[i]
             mirror.qpos[:] = qpos[i]
             mirror.qvel[:] = qvel[i]
+            self.loops.close(i, mirror)
+            qpos[i, self.loops.qpos] = mirror.qpos[self.loops.qpos]
             mujoco.mj_kinematics(self.base, mirror)
             mujoco.mj_collision(self.base, mirror)
             floor = lay.floor_geom
@@ -555,6 +643,120 @@ class JiminyRobot:
             foot_height=foot_pos[..., 2] - self.rest_offset, floor_contact=floor_contact,
             joint_dof=lay.joint_dof, foot_quat_nominal=self.foot_quat_nominal, body_id=self.body_id,
         )
+
+
+# ---------------------------------------------------------------------- closing the differences
+MUJOCO_MATCHES: Registry[Callable[..., None]] = Registry("env.jiminy.match entry")
+
+
+@MUJOCO_MATCHES.register("rotor_inertia")
+def match_rotor_inertia(robot: JiminyRobot, model: mujoco.MjModel) -> None:
+    """Each motor's reflected rotor inertia (joint side, armature x gear^2 in Jiminy) set to the
+    MuJoCo joint's ``dof_armature`` (cassie.xml: 0.038, 0.038, 0.093, 0.093, 0.012 kg m^2 against
+    the hardware file's 0.2 each)."""
+    for sim in robot.sims:
+        motors = sim.robot.motors
+        for slot, gear, dof in zip(robot._slot, robot._gear, robot.map.mj_dof[[robot.map.index[m] for m in robot.layout.robot.motors]]):
+            opts = motors[slot].get_options()
+            opts["armature"] = float(model.dof_armature[dof]) / float(gear) ** 2
+            motors[slot].set_options(opts)
+
+
+def _standing_in_both(robot: JiminyRobot, model: mujoco.MjModel):
+    """Both models standing, base level: MuJoCo's data after mj_kinematics, and Pinocchio's
+    model, data (frames placed) of the first Jiminy robot."""
+    pin = robot._pin
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.nominal_qpos
+    data.qpos[robot.layout.pelvis_qpos_quat] = [1, 0, 0, 0]
+    mujoco.mj_kinematics(model, data)
+    pm = robot.sims[0].robot.pinocchio_model
+    q, v = pin.neutral(pm), np.zeros(pm.nv)
+    robot.map.to_jiminy(data.qpos, np.zeros(model.nv), q, v)
+    pdata = pin.Data(pm)
+    pin.framesForwardKinematics(pm, pdata, q)
+    return data, pm, pdata
+
+
+@MUJOCO_MATCHES.register("masses")
+def match_masses(robot: JiminyRobot, model: mujoco.MjModel) -> None:
+    """Each Jiminy link's mass, centre of mass and inertia set to the MuJoCo bodies it stands
+    for, read in the standing pose: its own body and the bodies Jiminy lacks below it (the
+    achilles rod on the hip pitch link, the heel spring, foot crank and plantar rod on the
+    tarsus), lumped rigidly. The whole robot then weighs cassie.xml's 33.31 kg."""
+    pin = robot._pin
+    lay = robot.layout
+    data, pm, pdata = _standing_in_both(robot, model)
+    world = {}
+    for b in lay.robot_bodies.tolist():
+        owner = int(b)
+        while owner not in robot.link_of_body and owner > 0:
+            owner = int(model.body_parentid[owner])
+        if owner <= 0:
+            continue
+        rot = data.ximat[b].reshape(3, 3)
+        part = pin.Inertia(float(model.body_mass[b]), data.xipos[b].copy(),
+                           rot @ np.diag(model.body_inertia[b]) @ rot.T)
+        link = robot.link_of_body[owner]
+        world[link] = world[link] + part if link in world else part
+    for link, inertia in world.items():
+        robot.base_inertias[link] = pdata.oMi[link].actInv(inertia)
+    for i in range(robot.num):        # the models the placement reads before the first episode
+        th = robot.sims[i].robot.pinocchio_model_th
+        for link, inertia in world.items():
+            th.inertias[link] = robot.base_inertias[link]
+
+
+@MUJOCO_MATCHES.register("contact")
+def match_contact(robot: JiminyRobot, model: mujoco.MjModel) -> None:
+    """Each foot's contact points moved onto the MuJoCo foot's capsules: for every capsule of the
+    foot body that can touch the floor, the two ends of its bottom line in the standing pose (its
+    axis' ends, the radius below): cassie.xml's 0.16 m line contact, where the hardware file has
+    the toe mesh's bounding-box corners, a 0.18 x 0.027 m rectangle. The contact model stays
+    Jiminy's."""
+    pin = robot._pin
+    lay = robot.layout
+    data, pm, pdata = _standing_in_both(robot, model)
+    capsule = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+    points: dict[str, list[np.ndarray]] = {}
+    for body, frame in zip(lay.foot_body, robot.cfg.foot_frames):
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and int(model.geom_type[g]) == capsule
+                 and (model.geom_contype[g] or model.geom_conaffinity[g])]
+        if not geoms:
+            raise ConfigError(f"env.jiminy.match=[contact]: the MuJoCo foot body {model.body(int(body)).name!r} "
+                              "has no colliding capsule")
+        place = pdata.oMf[pm.getFrameId(frame)]
+        for g in geoms:
+            rot = data.geom_xmat[g].reshape(3, 3)
+            radius, half = float(model.geom_size[g, 0]), float(model.geom_size[g, 1])
+            axis = rot[:, 2]
+            down = np.array([0.0, 0.0, -1.0]) - axis * (-axis[2])
+            down /= np.linalg.norm(down)
+            for end in (-half, half):
+                world = data.geom_xpos[g] + end * axis + radius * down
+                points.setdefault(frame, []).append(place.actInv(world))
+    for sim in robot.sims:
+        jr = sim.robot
+        parents = {pm.frames[pm.getFrameId(f)].parent for f in points}
+        jr.remove_contact_points([n for n, idx in zip(jr.contact_frame_names, jr.contact_frame_indices)
+                                  if jr.pinocchio_model.frames[idx].parent in parents])
+        names = []
+        for frame, pts in points.items():
+            for n, p in enumerate(pts):
+                names.append(f"srbm_contact_{frame}_{n}")
+                jr.add_frame(names[-1], frame, pin.SE3(np.eye(3), np.asarray(p, float)))
+        jr.add_contact_points(names)
+
+
+@MUJOCO_MATCHES.register("joint_damping")
+def match_joint_damping(robot: JiminyRobot, model: mujoco.MjModel) -> None:
+    """Each mapped joint's damping set to the MuJoCo joint's ``dof_damping`` (the tarsus' 0.1
+    N m s/rad is the one that differs; the motors' 1 and the knee spring's 0.1 agree)."""
+    jmap = robot.map
+    for k in np.flatnonzero(jmap.live):
+        robot.base_damping[jmap.jv[k]] = float(model.dof_damping[jmap.mj_dof[k]])
+    robot._damping[:] = robot.base_damping
+    robot._damped = np.flatnonzero(robot.base_damping > 0)
 
 
 # ---------------------------------------------------------------------- randomization
@@ -581,6 +783,23 @@ def body_mass(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.5, 1.
         if link is not None:
             sim._mass_factor[i, link] = f
             sim._inertia_factor[i, link] = f if scale_inertia else 1.0
+
+
+@JIMINY_EVENT_TERMS.register("joint_stiffness")
+def joint_stiffness(sim: JiminyRobot, i: int, rng: np.random.Generator, range=(0.8, 1.2), joints=None,  # noqa: A002
+                    per_element: bool = True) -> None:
+    """The stiffness of each of our ``joints`` (null: every MuJoCo joint with a spring) that is a
+    Jiminy spring (``env.jiminy.springs``) times f ~ U(range), drawn per joint as on MuJoCo;
+    springs Jiminy lacks (the heel's) leave their draw unused."""
+    from srbm.env.randomization import sprung_joints
+
+    ids = sprung_joints(sim, joints)
+    factor = np.broadcast_to(_uniform(rng, range, size=len(ids) if per_element else None), (len(ids),))
+    names = [mujoco.mj_id2name(sim.base, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in ids.tolist()]
+    for name, f in zip(names, factor.tolist()):
+        n = sim.spring_of_joint.get(name)
+        if n is not None:
+            sim._spring_k_now[i, n] = sim._spring_k[n] * f
 
 
 @JIMINY_EVENT_TERMS.register("joint_damping")

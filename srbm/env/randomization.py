@@ -15,6 +15,8 @@ the previous draw. What each term changes, exactly:
 * ``joint_damping``    ``dof_damping[d] = default[d] * f_d``, f_d ~ U(range) per dof (or one f
   when ``per_element: false``), for the dofs of ``joints`` (null: every joint but the
   floating base).
+* ``joint_stiffness``  ``jnt_stiffness[j] = default[j] * f_j``, f_j ~ U(range), for ``joints``
+  (null: every joint with a spring; Cassie's knee and heel springs).
 * ``body_mass``        ``body_mass[b] = default[b] * f_b`` and, with ``scale_inertia``, the
   same factor on ``body_inertia[b]`` (the body keeps its shape, its density changes), for
   ``bodies`` (null: every robot body); then ``mj_setConst`` recomputes the derived constants
@@ -70,6 +72,25 @@ def joint_damping(sim, i: int, rng: np.random.Generator, range=(0.5, 3.5), joint
     dofs = sim.layout.dofs_of(joints)
     factor = _uniform(rng, range, size=len(dofs) if per_element else None)
     sim.models[i].dof_damping[dofs] = sim.base.dof_damping[dofs] * factor
+
+
+def sprung_joints(sim, joints) -> np.ndarray:
+    """The joint ids of ``joints`` (names) in the sim's model; None: every joint with a spring."""
+    model = sim.base
+    if joints is None:
+        return np.flatnonzero(model.jnt_stiffness > 0)
+    ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+    if np.any(ids < 0):
+        raise KeyError(f"unknown joints in {list(joints)}")
+    return ids
+
+
+@EVENT_TERMS.register("joint_stiffness")
+def joint_stiffness(sim, i: int, rng: np.random.Generator, range=(0.8, 1.2), joints=None,  # noqa: A002
+                    per_element: bool = True) -> None:
+    ids = sprung_joints(sim, joints)
+    factor = _uniform(rng, range, size=len(ids) if per_element else None)
+    sim.models[i].jnt_stiffness[ids] = sim.base.jnt_stiffness[ids] * factor
 
 
 def event_bodies(sim, bodies) -> np.ndarray:

@@ -162,6 +162,12 @@ class JiminyConfig:
     rods: dict[str, JiminyRodConfig] = field(default_factory=dict)        # distance constraints
     friction: Optional[float] = None    # ground friction coefficient; null: the options file's
     motor_velocity_limit: bool = True   # Jiminy's motor torque-speed derating (false: constant torque limit)
+    # Jiminy's contact options over the options file's (engine "contacts": model constraint |
+    # spring_damper, stiffness N/m and damping N s/m per contact point, transitionEps, ...)
+    contacts: dict[str, Any] = field(default_factory=dict)
+    # properties taken from the MuJoCo model instead of Jiminy's own files, to close one
+    # difference at a time (srbm.env.jiminy_sim.MUJOCO_MATCHES): rotor_inertia, masses, joint_damping
+    match: list[str] = field(default_factory=list)
 
 
 @dataclass
