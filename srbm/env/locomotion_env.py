@@ -71,6 +71,7 @@ from srbm.env.actions import ACTION_CENTRES
 from srbm.env.commands import SpeedCommands
 from srbm.env.events import EVENT_TERMS
 from srbm.env.observations import ObservationManager
+from srbm.env.path import reference_path
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES, reference_has_fullbody
 from srbm.env.terrain import Terrain
@@ -204,6 +205,7 @@ class LocomotionEnv(EnvBase):
                                       speed_range=self.speed_range)
         self._speed = np.zeros(n)           # the speed of each robot's reference: the commanded speed told
         self._ref_offset = np.zeros((n, 3))  # the shift that keeps the CoM path across a reference switch
+        self._path = np.zeros((n, 3))        # each robot's reference path: x0, y0 (m), heading (rad) (srbm.env.path)
         self._t0 = np.zeros(n)
         self._time = np.zeros(n)
         self._steps = np.zeros(n, dtype=int)
@@ -372,6 +374,7 @@ class LocomotionEnv(EnvBase):
         self._speed[i] = speed
         self.commands.reset(i, speed)
         self._ref_offset[i] = 0.0
+        self._path[i] = reference_path(ref)
         if self._refs[i] is not ref:
             self._ref_batch = None
         self._refs[i] = ref
@@ -457,6 +460,7 @@ class LocomotionEnv(EnvBase):
         state.ref = self.reference_at()
         state.srbm_inertia = self._inertia.copy()
         state.steps = self._steps.copy()
+        state.path = self._path.copy()
         return state
 
     def _observe(self, state: StepState) -> np.ndarray:

@@ -11,7 +11,10 @@ name, for scenarios), ``clip`` bounds it to [-clip, clip].
 
 ``conf/env/observation/paper.yaml`` is the paper's layout of the published policies (44 numbers
 for Cassie; ``tests/test_observations.py`` pins its order); an env config without terms (one
-saved before the observation was declared) gets it.
+saved before the observation was declared) gets it. ``paper_path.yaml`` adds the robot's place
+relative to its reference path (:mod:`srbm.env.path`): its lateral offset and heading error (47
+numbers for Cassie), which a policy of the paper's layout is widened onto by ``train.init_from``
+(:mod:`srbm.rl.widen`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from srbm.env.manager import TermManager, plain
+from srbm.env.path import heading_error, lateral_offset
 from srbm.registry import Registry
 
 OBSERVATIONS: Registry[Callable[..., np.ndarray]] = Registry("observation term")
@@ -109,6 +113,23 @@ def clock(env, state) -> np.ndarray:
     """sin and cos of 2 pi times the looped reference's phase in [0, 1)."""
     phase = state.ref["phase"]
     return np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=1)
+
+
+@observation("path_lateral_offset", 1)
+def path_lateral_offset(env, state) -> np.ndarray:
+    """The CoM's offset from the reference path, across the path's heading, left positive (m;
+    :mod:`srbm.env.path`)."""
+    return lateral_offset(state)[:, None]
+
+
+@observation("path_heading_error", 2)
+def path_heading_error(env, state) -> np.ndarray:
+    """sin and cos of the pelvis heading minus the path's (the error in rad, left positive): as
+    the clock, a pair that is continuous over the whole circle, so that the same term serves an
+    error of 90 or 180 degrees (a turn command) without a jump at +-pi; sin is the angle itself
+    for the small errors of straight running."""
+    error = heading_error(state)
+    return np.stack([np.sin(error), np.cos(error)], axis=1)
 
 
 @dataclass(frozen=True)

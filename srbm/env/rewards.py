@@ -27,7 +27,8 @@ the rotation between two orientations):
   standing foot orientation turned to the reference's heading
 * ``foot_height``            mean_feet exp(-scale |z_f - z_f^des|), z^des = height 4 s (1 - s)
   over a reference swing (s its progress), 0 in stance: the swing apex is ``height``
-* ``lateral_drift``          1 if |p_y| < deadband else exp(-|scale p_y|)
+* ``lateral_drift``          1 if |y| < deadband else exp(-|scale y|), y the CoM's offset from
+  the reference path (:mod:`srbm.env.path`; the world y of a running reference's CoM)
 * ``joint_velocity``         mean_joints exp(-scale |qdot_j|) (hip roll, hip yaw)
 
 Reference-free terms (periodic reward composition, Siekmann et al. 2021), on the clock phase:
@@ -47,6 +48,7 @@ import numpy as np
 
 from srbm import rotations as quat
 from srbm.env.manager import TermManager, plain
+from srbm.env.path import lateral_offset
 from srbm.env.sim import StepState
 from srbm.registry import Registry
 
@@ -139,7 +141,7 @@ def foot_height(state: StepState, height: float = 0.15, scale: float = 1.0) -> n
 
 @REWARD_TERMS.register("lateral_drift")
 def lateral_drift(state: StepState, deadband: float = 0.2, scale: float = 15.0) -> np.ndarray:
-    y = state.com[:, 1]
+    y = lateral_offset(state)
     return np.where(np.abs(y) < deadband, 1.0, np.exp(-np.abs(scale * y)))
 
 

@@ -85,6 +85,8 @@ class StepState:
     diverged: np.ndarray | None = None        # (N,) the simulation blew up this step
     reward: np.ndarray | None = None          # (N,) this step's reward (set before the terminations)
     steps: np.ndarray | None = None           # (N,) policy steps taken in the episode
+    path: np.ndarray | None = None            # (N, 3) each robot's reference path: x0, y0 (m), heading (rad)
+                                              # (srbm.env.path); None: the world x axis
 
 
 class BatchedRobot:

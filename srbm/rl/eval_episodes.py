@@ -14,8 +14,9 @@ Per speed it gives
   ``orientation_error_deg`` (pelvis vs SRBM), ``foot_x_error`` / ``foot_y_error`` (feet
   relative to the CoM vs the reference's, m);
 * ``termination_reasons``: episodes per reason (``time_limit``: full, or truncated by the env);
-* ``lateral_offset_end``: each full episode's |y - y_ref| of the CoM at its last step (m), the
-  drift from the reference path (``max_lateral_offset_end``: the largest);
+* ``lateral_offset_end``: each full episode's drift from the reference path at its last step,
+  the CoM's |offset| from the path (m, :func:`srbm.env.path.lateral_offset`; the reference's own
+  sway about it, < 1 cm, not counted) (``max_lateral_offset_end``: the largest);
 * with ``recover_after`` (s, a disturbance's time): ``recovery_times``, per full episode the time
   from ``recover_after`` until the CoM's forward speed, averaged over a centred window of
   ``RECOVERY_WINDOW`` s, comes within ``RECOVERY_TOLERANCE`` of v_goal for the rest of the episode
@@ -33,6 +34,7 @@ import torch
 from torchrl.envs import ExplorationType, set_exploration_type
 
 from srbm import rotations as quat
+from srbm.env.path import lateral_offset
 
 ERROR_KEYS = ("vx_error", "orientation_error_deg", "foot_x_error", "foot_y_error")
 RECOVERY_WINDOW = 0.5        # s, the forward speed's moving average (about one running stride)
@@ -107,7 +109,7 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
             traces["time"].append(base.episode_time)
             traces["vx"].append(errors["vx"])
             traces["goal"].append(goal)
-            traces["y_offset"].append(np.abs(state.com[:, 1] - state.ref["p"][:, 1]))
+            traces["y_offset"].append(np.abs(lateral_offset(state)))
 
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             first = run_first_episodes(env, models.collect_policy, full, accumulate, base.termination_reasons)
