@@ -52,16 +52,27 @@ DISTRIBUTIONS.register("tanh_normal")((TanhNormal, {"low": -1.0, "high": 1.0}))
 
 class RunningNorm(nn.Module):
     """``clip((x - mean) / sqrt(var + eps))`` with running statistics held in buffers (they are
-    saved with the model and shipped to the collector workers with the weights)."""
+    saved with the model and shipped to the collector workers with the weights). Each input has
+    its own sample count, so that inputs added to a trained normaliser (:mod:`srbm.rl.widen`)
+    start as a fresh one's; a checkpoint from before holds one count for all, read as that count
+    for each."""
+
+    FRESH = {"mean": 0.0, "var": 1.0, "count": 0.0}     # the statistics before any sample
 
     def __init__(self, size: int, clip: float = 10.0, eps: float = 1e-8, enabled: bool = True) -> None:
         super().__init__()
         self.clip = float(clip)
         self.eps = float(eps)
         self.enabled = bool(enabled)
-        self.register_buffer("mean", torch.zeros(size))
-        self.register_buffer("var", torch.ones(size))
-        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("mean", torch.full((size,), self.FRESH["mean"]))
+        self.register_buffer("var", torch.full((size,), self.FRESH["var"]))
+        self.register_buffer("count", torch.full((size,), self.FRESH["count"], dtype=torch.float64))
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        count = state_dict.get(prefix + "count")
+        if count is not None and count.dim() == 0:       # one count for all inputs (before per-input counts)
+            state_dict[prefix + "count"] = count.expand(self.count.shape).clone()
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if not self.enabled:
@@ -78,14 +89,14 @@ class RunningNorm(nn.Module):
         if n == 0:
             return
         mean_b, var_b = x.mean(0), x.var(0, unbiased=False)
-        count = float(self.count)
+        count = self.count                                # (size,), float64
         total = count + n
         delta = mean_b - self.mean.to(torch.float64)
         mean = self.mean.to(torch.float64) + delta * (n / total)
-        m2 = (self.var.to(torch.float64) * count if count > 0 else 0.0) + var_b * n + delta**2 * (count * n / total)
+        m2 = self.var.to(torch.float64) * count + var_b * n + delta**2 * (count * n / total)
         self.mean.copy_(mean.to(self.mean.dtype))
         self.var.copy_((m2 / total).to(self.var.dtype))
-        self.count.fill_(total)
+        self.count.copy_(total)
 
 
 class StateIndependentScale(nn.Module):
@@ -142,6 +153,14 @@ class NetworkCore:
             return self.head(x), ()
         y, (h, c) = self.lstm(x.unsqueeze(1), tuple(state))
         return self.head(y[:, 0]), (h, c)
+
+    @property
+    def input_weight(self) -> torch.Tensor:
+        """The weight (out, in) that reads the (normalised) observation: the LSTM's first input
+        weight, else the head's first linear layer's."""
+        if self.recurrent:
+            return self.lstm.weight_ih_l0
+        return next(m for m in self.head.modules() if isinstance(m, nn.Linear)).weight
 
     def sequences(self, x: torch.Tensor, state: tuple[torch.Tensor, ...]) -> torch.Tensor:
         """``x`` (B, L, in) from the states ``state`` -> outputs (B, L, out)."""
