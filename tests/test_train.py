@@ -396,6 +396,43 @@ def test_init_from_fine_tunes_the_networks_under_another_reward(trained, tmp_pat
     assert proc.returncode == 2 and "env.pd" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def _widening(run_dir) -> list[str]:
+    """A fine-tuning of the published policy onto env/observation=paper_path: one iteration."""
+    return [*_with(tiny(), train__init_from=str(REPO / "policies/run_reference.pt"), train__total_frames=1,
+                   env__pd__centre="reference_feedforward", hydra__run__dir=run_dir), "env/observation=paper_path"]
+
+
+@pytest.mark.training
+def test_init_from_widens_the_published_policy_onto_the_path_observation(tmp_path):
+    """train.init_from=policies/run_reference.pt env/observation=paper_path: one iteration of the
+    widened policy (its three new inputs' weights start at zero, srbm/rl/widen.py), the start
+    naming the added blocks in one line."""
+    import json
+
+    proc = run_cli(*_widening(tmp_path / "tuned"))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    added = [line for line in proc.stderr.splitlines() if "gains the blocks" in line]
+    assert added == ["srbm: train.init_from: the observation gains the blocks path_lateral_offset (1), "
+                     "path_heading_error (2); their first-layer weights start at zero, their normaliser "
+                     "statistics fresh"]
+    rows = read_csv(tmp_path / "tuned" / "metrics.csv")
+    assert len(rows) == 1
+    state = torch.load(tmp_path / "tuned" / "checkpoint.pt", weights_only=True)
+    assert state["obs_dim"] == 47
+    weight = next(v for k, v in state["models"]["actor"].items() if k.endswith("lstm.weight_ih_l0"))
+    assert weight.shape == (512, 47) and float(weight[:, 44:].abs().max()) > 0   # the update taught them
+    count = next(v for k, v in state["models"]["actor"].items() if k.endswith(".count"))
+    assert count[44:].tolist() == [int(rows[0]["env_steps"]) - 19660800] * 3      # fresh: this batch only
+    summary = json.loads((tmp_path / "tuned" / "summary.json").read_text())
+    assert summary["init_from"]["observation_added"] == ["path_lateral_offset", "path_heading_error"]
+
+
+def test_init_from_refuses_a_block_of_another_width_in_one_line(tmp_path):
+    proc = run_cli(*_widening(tmp_path / "bad"), "env.observation.terms.commanded_speed.func=clock")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    assert len(proc.stderr.strip().splitlines()) == 1 and "commanded_speed (width 1 in the checkpoint, 2 now)" in proc.stderr
+
+
 @pytest.mark.training
 def test_eval_reports_tracking_errors_and_records(trained, tmp_path):
     import json

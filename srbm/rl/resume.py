@@ -3,7 +3,8 @@
 The budget, collector sizes, learning rates, evaluation and logging may change between a run and
 its resume; the keys of :data:`RESUME_MUST_MATCH` (dotted paths into the composed config, plain)
 may not, nor the networks (``train.model``) or the reward terms. ``train.init_from`` is the
-looser start of a *new* run from a checkpoint's networks (:func:`load_initial`).
+looser start of a *new* run from a checkpoint's networks (:func:`load_initial`), also onto an
+observation with more blocks (:mod:`srbm.rl.widen`).
 """
 
 from __future__ import annotations
@@ -15,11 +16,13 @@ from typing import Any
 from srbm.env.schema import EnvConfig
 from srbm.errors import ConfigError, FileProblem
 from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
+from srbm.rl.widen import Widening, observation_widening
 
 RESUME_MUST_MATCH = ("seed", "env", "randomization", "reward", "termination", "reference.library",
                      "train.ablate_terms")
-# what a policy's observations and actions mean: a fine-tuning run (train.init_from) keeps them
-POLICY_INTERFACE = ("env.robot.name", "env.robot.motors", "env.observation.terms", "env.pd")
+# what a policy's actions mean and whose observation it is: a fine-tuning run (train.init_from)
+# keeps them; its observation blocks may grow (srbm.rl.widen)
+POLICY_INTERFACE = ("env.robot.name", "env.robot.motors", "env.pd")
 
 
 def resume_mismatches(saved: dict[str, Any], current: dict[str, Any],
@@ -153,19 +156,25 @@ def load_resumable(path: str | Path, model_config: dict[str, Any], term_names: l
 
 
 def load_initial(path: str | Path, model_config: dict[str, Any], obs_dim: int,
-                 config: dict[str, Any]) -> tuple[Path, dict[str, Any]]:
-    """``(file, state)`` of the checkpoint or published policy at ``path`` whose networks start a
-    fine-tuning run (``train.init_from``): the networks must fit (``train.model`` and the
-    observation size), its inputs and actions mean the same (:data:`POLICY_INTERFACE`: the robot,
-    the observation terms, ``env.pd``'s gains, scale and centre); the
+                 config: dict[str, Any]) -> tuple[Path, dict[str, Any], Widening]:
+    """``(file, state, widening)`` of the checkpoint or published policy at ``path`` whose
+    networks start a fine-tuning run (``train.init_from``): the networks must fit
+    (``train.model``), its actions mean the same (:data:`POLICY_INTERFACE`: the robot, ``env.pd``'s
+    gains, scale and centre), and its observation blocks are all in this env's
+    (:func:`srbm.rl.widen.observation_widening`: where they sit now, and which blocks are new); the
     reward, commands, randomization and terminations may differ from its own."""
     file, state = _load_with_networks(path, model_config, prefix="train.init_from: ")
-    saved_obs = state.get("obs_dim")
-    if saved_obs is not None and int(saved_obs) != int(obs_dim):
-        raise ConfigError(f"train.init_from: the checkpoint's policy observes {saved_obs} values, "
-                          f"this environment {obs_dim} ({file})")
-    differ = resume_mismatches(state.get("config") or {}, config, keys=POLICY_INTERFACE)
+    saved = state.get("config") or {}
+    differ = resume_mismatches(saved, config, keys=POLICY_INTERFACE)
     if differ:
         raise ConfigError(f"train.init_from: the policy's inputs or actions meant another env ({'; '.join(differ)}); "
                           f"pass the checkpoint's values ({file})")
-    return file, state
+    widening = observation_widening(_with_env_defaults(saved)["env"], with_declared_defaults(config)["env"])
+    saved_obs = state.get("obs_dim")
+    old_size = sum(width for _, width in widening.old)
+    if saved_obs is not None and int(saved_obs) != old_size:
+        raise FileProblem(f"{file}: its policy observes {saved_obs} values, its observation blocks make {old_size}")
+    if widening.size != int(obs_dim):
+        raise ConfigError(f"train.init_from: this environment observes {obs_dim} values, its config's blocks make "
+                          f"{widening.size}")
+    return file, state, widening

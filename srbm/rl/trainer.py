@@ -38,6 +38,8 @@ iteration)`` so a resumed run does not replay the randomness of its first iterat
 ``train.init_from=PATH`` (a checkpoint, run directory or published policy) starts a *new* run
 from those networks instead, under this command's reward, environment and terminations (fine-
 tuning); Adam starts fresh, the counters continue (``summary.json`` ``init_from`` says from what).
+Its observation may have more blocks than the checkpoint's (:mod:`srbm.rl.widen`: their inputs
+start with zero weights, so the policy starts as it was).
 
 Ctrl-C (SIGINT) or SIGTERM: while collecting, the batch is dropped at once; while updating, the
 update finishes first (a second Ctrl-C stops at once, without saving). Then a checkpoint of the
@@ -72,6 +74,7 @@ from srbm.rl.metrics import MetricsLog
 from srbm.rl.models import make_models
 from srbm.rl.ppo_update import episode_stats, ppo_update
 from srbm.rl.resume import load_initial, load_resumable
+from srbm.rl.widen import load_widened
 
 
 def sizes(tcfg) -> tuple[int, int, int]:
@@ -192,14 +195,19 @@ class Trainer:
         """A new run whose networks (normaliser statistics included) are the checkpoint's, with a
         fresh Adam; the iteration and step counters continue from it, so ``env_steps`` counts all
         the experience the policy has had and ``train.total_frames`` is that total."""
-        file, state = load_initial(path, self.model_cfg, self.obs_dim, self.run_inputs.config)
-        self.models.load_state_dict(state["models"])
+        file, state, widening = load_initial(path, self.model_cfg, self.obs_dim, self.run_inputs.config)
+        load_widened(self.models, state["models"], widening, source=str(file))
         self.iteration = int(state.get("iteration") or 0)
         self.env_steps = int(state.get("env_steps") or 0)
+        widths = dict(widening.new)
         self.init_from = {"path": str(file), "iteration": self.iteration, "env_steps": self.env_steps,
-                          "reward": (state.get("reward") or {}).get("name")}
+                          "reward": (state.get("reward") or {}).get("name"), "observation_added": widening.added}
         print(f"srbm: starting from the networks of {file} (iteration {self.iteration}, "
               f"{self.env_steps} env steps)", file=sys.stderr)
+        if widening.added:
+            print("srbm: train.init_from: the observation gains the blocks "
+                  + ", ".join(f"{name} ({widths[name]})" for name in widening.added)
+                  + "; their first-layer weights start at zero, their normaliser statistics fresh", file=sys.stderr)
 
     # ------------------------------------------------------------------ one iteration
     def episode_stats(self, data) -> dict[str, Any]:
