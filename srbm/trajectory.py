@@ -15,6 +15,11 @@ Conventions (public API, consumed by libraries and the RL side):
 * ``mode_index`` (K,) int: the phase number, 0..M-1, rising by one at each transition;
   ``modes`` has one name per phase (names may repeat, e.g. two flights); ``mass``, ``inertia`` (3,3) body frame,
   ``gravity`` (positive number, acting along -z) and ``meta`` (a JSON-able dict).
+* ``meta["footholds"]`` (optional): ``{"before": [left, right], "after": [left, right]}``, each a
+  world-frame ground point or None: where a foot in the air at the first knot lifted off, and
+  where one in the air at the last knot lands (a joined turn's running footholds,
+  srbm/gait_join.py). ``foot_pos`` of a swing foot moves from / to them like from one stance
+  location to the next, and the retargeting's swing paths start and end there.
 
 Optional full-body states (None when absent; see :mod:`srbm.fullbody`):
 

@@ -11,7 +11,9 @@ location after it), parameterised by time, s = (t - t_liftoff) / (t_touchdown - 
 A cyclic trajectory (its end state equals its start state up to a horizontal CoM displacement,
 e.g. a running cycle) wraps around: a swing that runs into the end touches down where the
 foot's first stance lies one period later, and one that starts the trajectory lifts off from
-its last stance one period earlier. Without such a point the trajectory's own swing reference
+its last stance one period earlier. A trajectory that knows where its feet stood just outside
+it (``meta["footholds"]``, a joined turn's running footholds: srbm/trajectory.py) lifts off from
+and lands on those points. Without such a point the trajectory's own swing reference
 (``foot_pos``) at the first/last knot of the swing is used. Finally a target too far from the
 CoM is pulled toward it (in a jump the ground path is out of reach; the leg then hangs toward
 it): the allowed distance blends from the leg length at lift-off to at most ``reach`` at
@@ -44,6 +46,8 @@ def foot_targets(tr: Trajectory, apex: float, reach: float) -> np.ndarray:
     """(K, 2, 3) target of each foot point at each knot."""
     targets = np.array(tr.foot_pos, dtype=float)
     cyclic = is_cyclic(tr)
+    footholds = tr.meta.get("footholds") or {}
+    before, after = footholds.get("before") or [None, None], footholds.get("after") or [None, None]
     shift = tr.p[-1] - tr.p[0]
     shift[2] = 0.0
     period = tr.duration
@@ -55,6 +59,8 @@ def foot_targets(tr: Trajectory, apex: float, reach: float) -> np.ndarray:
             # (time, foot point, CoM) at lift-off and at touch-down
             if a > 0:
                 t0, p0, c0 = tr.t[a - 1], tr.foot_pos[a - 1, foot], tr.p[a - 1]
+            elif before[foot] is not None:
+                t0, p0, c0 = tr.t[0], np.asarray(before[foot], float), tr.p[0]
             elif cyclic and has_stance:
                 last = int(np.flatnonzero(stance)[-1])
                 t0, p0, c0 = tr.t[last] - period, tr.foot_pos[last, foot] - shift, tr.p[last] - shift
@@ -62,6 +68,8 @@ def foot_targets(tr: Trajectory, apex: float, reach: float) -> np.ndarray:
                 t0, p0, c0 = tr.t[0], tr.foot_pos[0, foot], tr.p[0]
             if b <= k_last:
                 t1, p1, c1 = tr.t[b], tr.foot_pos[b, foot], tr.p[b]
+            elif after[foot] is not None:
+                t1, p1, c1 = tr.t[k_last], np.asarray(after[foot], float), tr.p[k_last]
             elif cyclic and has_stance:
                 first = int(np.flatnonzero(stance)[0])
                 t1, p1, c1 = tr.t[first] + period, tr.foot_pos[first, foot] + shift, tr.p[first] + shift

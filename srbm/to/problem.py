@@ -142,6 +142,10 @@ class ManeuverProblem:
                 raise KeyError(f"{self.name} has no parameter {key!r}; parameters: {sorted(values)}")
             for k in matched:
                 values[k] = float(value)
+        unset = [n for n in self.maneuver.boundary_names if not np.isfinite(values[n])]
+        if unset:
+            raise ValueError(f"{self.name}: the boundary parameters {sorted({n.split('.', 1)[1] for n in unset})} "
+                             "have no value (a joined maneuver's running state: srbm.gait_join.GaitJoin.parameters())")
         return np.array([values[n] for n in self.maneuver.parameter_names])
 
     def parameter_dict(self, pvec: np.ndarray) -> dict[str, float]:
@@ -224,18 +228,23 @@ class ManeuverProblem:
         worst = max(violations.values()) if all(np.isfinite(list(violations.values()))) else float("inf")
         converged = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x))) and worst < 1e-6
         cost = float(f_val) * self.robot.weight ** 2
-        traj_meta = {"maneuver": self.name, "parameters": self.parameter_dict(pvec),
+        values = self.parameter_dict(pvec)
+        boundary = set(self.maneuver.boundary_names)
+        traj_meta = {"maneuver": self.name, "parameters": {k: v for k, v in values.items() if k not in boundary},
                      "solver": {"status": status, "converged": converged,
                                 "iterations": int(stats.get("iter_count", -1)),
                                 "solve_time_s": solve_time, "cost": cost, "warm_start": warm is not None,
                                 "objective": dict(self.objective)},
                      "constraints": self.constraint_settings,
                      **({"constraints_off": list(self.terms_off)} if self.terms_off else {}),
-                     "segments": [dict(s.settings(), kind=s.kind, **self.maneuver.segment_params(s, self.parameter_dict(pvec))) for s in self.maneuver.segments],
-                     "mode_headings": [float(h) for h in self.maneuver.headings(self.parameter_dict(pvec))[0]],
+                     "segments": [dict(s.settings(), kind=s.kind, **self.maneuver.segment_params(s, values)) for s in self.maneuver.segments],
+                     "mode_headings": [float(h) for h in self.maneuver.headings(values)[0]],
                      "mode_duration_bounds": [list(b) for b in bounds],
                      "stand_height": self.robot.com_height,
                      "knots_per_mode": self.nlp.knots}
+        footholds = self.boundary_footholds(x, values)
+        if footholds is not None:
+            traj_meta["footholds"] = footholds
         traj_meta.update(meta or {})
         traj = self.trajectory(x, traj_meta)
         return SolveResult(trajectory=traj, x=x, lam_g=np.asarray(sol["lam_g"]).ravel(),
@@ -256,6 +265,21 @@ class ManeuverProblem:
         return out
 
     # ------------------------------------------------------------------ decode
+    def boundary_footholds(self, x: np.ndarray, values: dict) -> dict | None:
+        """Where the feet in the air at the ends lifted off / will land (the first segment's
+        :meth:`~srbm.to.maneuvers.base.Segment.footholds_before`, the last one's ``footholds_after``),
+        as ``Trajectory.meta["footholds"]`` holds them; None when no segment knows any."""
+        starts = self.maneuver.headings(values)[1]
+        first, last = self.maneuver.segments[0], self.maneuver.segments[-1]
+        p_first = x[self.nlp.state_index(0, "p", 0)]
+        p_last = x[self.nlp.state_index(len(self.nlp.vars) - 1, "p", self.nlp.knots - 1)]
+        before = first.footholds_before(self.maneuver.segment_params(first, values), float(starts[0]), p_first)
+        after = last.footholds_after(self.maneuver.segment_params(last, values), float(starts[-1]), p_last)
+        if all(f is None for f in (*before, *after)):
+            return None
+        return {side: [None if f is None else [float(c) for c in f] for f in feet]
+                for side, feet in (("before", before), ("after", after))}
+
     def trajectory(self, x: np.ndarray, meta: dict) -> Trajectory:
         N = self.nlp.knots
         rows = {k: [] for k in ("t", "p", "q", "v", "w", "contact", "foot_force", "mode_index")}
@@ -284,23 +308,30 @@ class ManeuverProblem:
             rows["mode_index"].append(np.full(N, m))
         arrays = {k: np.concatenate(v) for k, v in rows.items()}
         arrays["foot_pos"] = _foot_positions(arrays["t"], arrays["p"], arrays["mode_index"], stance_pos,
-                                             self.robot.delta_min + 0.04, arrays["q"])
+                                             self.robot.delta_min + 0.04, arrays["q"], meta.get("footholds"))
         return Trajectory(**arrays, modes=[m.name for m in self.maneuver.modes], mass=self.robot.mass,
                           inertia=self.robot.inertia, gravity=self.robot.gravity, meta=meta)
 
 
-def _foot_positions(t, p, mode_index, stance_pos, spacing, q):
-    """Stance feet where placed; swing feet linear in time between their stance locations."""
+def _foot_positions(t, p, mode_index, stance_pos, spacing, q, footholds=None):
+    """Stance feet where placed; swing feet linear in time between their stance locations (and the
+    ground points just outside the trajectory, ``footholds``: Trajectory.meta["footholds"])."""
     K = t.shape[0]
     out = np.zeros((K, 2, 3))
     modes = int(mode_index.max()) + 1
     t_mode = [(t[mode_index == m][0], t[mode_index == m][-1]) for m in range(modes)]
+    footholds = footholds or {}
     for foot, side in ((0, 1.0), (1, -1.0)):
         # (time, position) anchors: the span of each stance of this foot
         anchors = []
+        before, after = (footholds.get(k) or [None, None] for k in ("before", "after"))
+        if before[foot] is not None:
+            anchors.append((t[0], np.asarray(before[foot], float)))
         for m in range(modes):
             if foot in stance_pos[m]:
                 anchors += [(t_mode[m][0], stance_pos[m][foot]), (t_mode[m][1], stance_pos[m][foot])]
+        if after[foot] is not None:
+            anchors.append((t[-1], np.asarray(after[foot], float)))
         for k in range(K):
             m = mode_index[k]
             if foot in stance_pos[m]:

@@ -1,11 +1,13 @@
 """Maneuvers of paper §IV-D as segments: a mode sequence plus the constraints that shape it.
 
-A maneuver is a list of segments (``run``, ``turn``, ``spin_jump``, ``long_jump``); a single
-maneuver is a list of one, a composition (``sequence``) is several, each starting where the
-previous one ended (position, heading, time and stance-foot alternation). Continuous quantities
+A maneuver is a list of segments (``run``, ``turn``, ``spin_jump``, ``long_jump``,
+``joined_turn``); a single maneuver is a list of one, a composition (``sequence``) is several,
+each starting where the previous one ended (position, heading, time and stance-foot alternation). Continuous quantities
 a sweep varies (speed, angle, height, yaw, distance) are NLP *parameters* named
 ``"<segment>.<name>"``, so one compiled problem serves a whole library; structural ones (steps,
-knots) shape the problem.
+knots) shape the problem. A segment's *boundary* parameters are NLP parameters too, given at
+solve time rather than by the config: the running state a ``joined_turn`` starts and ends in
+(srbm.gait_join).
 
 Boundary constraints that fix the *start* of a segment are applied only to the first segment
 of a maneuver: later segments inherit their start from continuity, and repeating those

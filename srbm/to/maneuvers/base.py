@@ -51,6 +51,9 @@ class Segment:
     """Base class: subclasses declare ``parameters`` and implement the maneuver's parts."""
 
     parameters: tuple[str, ...] = ()
+    # NLP parameters whose values come at solve time, not from the config: the state of another
+    # gait that the segment joins (a joined turn's running state, srbm.gait_join.PARAMETERS)
+    boundary_parameters: tuple[str, ...] = ()
 
     def __init__(self, index: int, cfg: dict, robot: RobotParams, first_foot: int) -> None:
         self.index = index
@@ -109,6 +112,15 @@ class Segment:
 
     def next_foot(self) -> int:
         return self.first_foot
+
+    def footholds_before(self, params: dict[str, float], h0: float, p_first) -> list:
+        """[left, right]: the ground point ((3,), world frame) where a foot in the air at the
+        segment's first knot lifted off, given the CoM there; None where unknown (here: both)."""
+        return [None, None]
+
+    def footholds_after(self, params: dict[str, float], h0: float, p_last) -> list:
+        """[left, right]: where a foot in the air at the segment's last knot will land; None: unknown."""
+        return [None, None]
 
 
 # ---------------------------------------------------------------------- guess helpers

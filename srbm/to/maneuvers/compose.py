@@ -19,13 +19,20 @@ class CompiledManeuver:
     parameter_names: list[str]
 
     def parameter_values(self) -> dict[str, float]:
+        """The config's values; a boundary parameter (given at solve time) is NaN until then."""
         out = {}
         for seg in self.segments:
             out.update({f"{seg.index}.{k}": v for k, v in seg.param_values().items()})
+            out.update({f"{seg.index}.{k}": float("nan") for k in seg.boundary_parameters})
         return out
 
+    @property
+    def boundary_names(self) -> list[str]:
+        """The full names of the boundary parameters (``"<segment>.<name>"``), given at solve time."""
+        return [f"{s.index}.{p}" for s in self.segments for p in s.boundary_parameters]
+
     def segment_params(self, seg: Segment, source: dict) -> dict:
-        return {p: source[f"{seg.index}.{p}"] for p in seg.parameters}
+        return {p: source[f"{seg.index}.{p}"] for p in (*seg.parameters, *seg.boundary_parameters)}
 
     def headings(self, source: dict) -> tuple[list, list]:
         """Per-mode nominal headings and per-segment start headings (floats or SX)."""
@@ -51,5 +58,5 @@ def compile_maneuver(name: str, segments_cfg: list[dict], robot: RobotParams) ->
         modes += seg_modes
         foot = seg.next_foot()
         segments.append(seg)
-    names = [f"{s.index}.{p}" for s in segments for p in s.parameters]
+    names = [f"{s.index}.{p}" for s in segments for p in (*s.parameters, *s.boundary_parameters)]
     return CompiledManeuver(name, segments, modes, ranges, names)
