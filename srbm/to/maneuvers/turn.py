@@ -62,11 +62,22 @@ class Turn(SteppingSegment):
         nlp.add_equal(f"turn[{self.index}].end_velocity", last_mv.get("v", N)[:2],
                       params["speed"] * ca.vertcat(ca.cos(h_end), ca.sin(h_end)))
         nlp.add_equal(f"turn[{self.index}].height", last_mv.get("p", N)[2] - first_mv.get("p", 0)[2])
+        self.constrain_height_band(nlp, ms)
+
+    def constrain_height_band(self, nlp, ms) -> None:
+        """Ours: min_height <= p_z <= max_height at every knot of the segment, where set."""
         z = ca.vertcat(*[nlp.vars[m].get("p", k)[2] for m in ms for k in range(nlp.knots)])
+        tag = f"{self.kind}[{self.index}]"
         if self.opt("min_height") is not None:
-            nlp.add_at_least(f"turn[{self.index}].min_height", z, float(self.opt("min_height")))
+            nlp.add_at_least(f"{tag}.min_height", z, float(self.opt("min_height")))
         if self.opt("max_height") is not None:
-            nlp.add_at_most(f"turn[{self.index}].max_height", z, float(self.opt("max_height")))
+            nlp.add_at_most(f"{tag}.max_height", z, float(self.opt("max_height")))
+
+    def guess_height(self, params) -> float:
+        """The guess's CoM height, m: a little below standing, inside the band."""
+        lo_z, hi_z = self.opt("min_height"), self.opt("max_height")
+        return float(np.clip(self.robot.com_height - 0.03, -np.inf if lo_z is None else lo_z,
+                             np.inf if hi_z is None else hi_z))
 
     def guess(self, params, start, knots) -> list[ModeGuess]:
         speed, h0 = params["speed"], float(start.heading)
@@ -76,9 +87,7 @@ class Turn(SteppingSegment):
         duration = float(np.clip(0.34 - 0.03 * speed, lo, hi))
         total = duration * len(modes)
         rate = angle / total
-        z = self.robot.com_height - 0.03
-        lo_z, hi_z = self.opt("min_height"), self.opt("max_height")
-        z = float(np.clip(z, -np.inf if lo_z is None else lo_z, np.inf if hi_z is None else hi_z))
+        z = self.guess_height(params)
         t0, p0 = start.time, np.array([start.position[0], start.position[1], z])
 
         def sketch(t):

@@ -34,9 +34,17 @@ class TurnCheck(ManeuverCheck):
             rotations.misalignment(tr.q[last], rotations.from_yaw(h1)) - tolerance(seg["turn_tol_deg"]))
         out[f"{tag}.end_velocity"] = abs_max(tr.v[last, :2] - seg["speed"] * np.array([math.cos(h1), math.sin(h1)]))
         out[f"{tag}.height"] = abs(tr.p[last, 2] - tr.p[first, 2])
-        z = tr.p[first:last + 1, 2]             # ours: the CoM within [min_height, max_height]
-        if seg.get("min_height") is not None:
-            out[f"{tag}.min_height"] = positive_part(seg["min_height"] - z)
-        if seg.get("max_height") is not None:
-            out[f"{tag}.max_height"] = positive_part(z - seg["max_height"])
+        out.update(height_band(tr, part))
         return out
+
+
+def height_band(tr, part) -> dict[str, float]:
+    """Ours: the CoM within [min_height, max_height] at every knot of the segment, where set."""
+    seg, tag = part.settings, part.tag
+    z = tr.p[part.first_knot:part.last_knot + 1, 2]
+    out = {}
+    if seg.get("min_height") is not None:
+        out[f"{tag}.min_height"] = positive_part(seg["min_height"] - z)
+    if seg.get("max_height") is not None:
+        out[f"{tag}.max_height"] = positive_part(z - seg["max_height"])
+    return out
