@@ -46,6 +46,9 @@ class LibraryBuild:
     identity: dict                       # :func:`library_identity`: what a re-run must match to resume
     config_yaml: str                     # the composed config, written beside the index as config.yaml
     durations: dict | None = None        # the duration schedule (``library.durations``), plain; None: the maneuver's
+    # a joined maneuver's running state at an entry's value (srbm.gait_join.GaitJoin: NLP
+    # parameters and the full-body start); None: the maneuver joins nothing
+    joins: Callable[[float], Any] | None = None
     warm_start: bool = True
     retry_cold: bool = True
     overwrite: bool = False
@@ -60,7 +63,7 @@ class NoFullBody:
     enabled = False
     robot = model = None
 
-    def apply(self, tr):
+    def apply(self, tr, initial_qpos=None):
         return tr, None
 
 
@@ -88,12 +91,14 @@ def sweep_values(lib: Mapping[str, Any]) -> list[float]:
     return values
 
 
-def library_identity(config: Mapping[str, Any], values, fullbody: dict | None = None) -> dict:
+def library_identity(config: Mapping[str, Any], values, fullbody: dict | None = None,
+                     join: dict | None = None) -> dict:
     """What must match for a re-run to resume an existing library instead of clashing with it.
 
     ``config`` is the plain composed config (its ``maneuver``, ``library``, ``constraints``,
     ``robot`` and ``objective`` groups); ``fullbody`` the full-body settings that change the
-    stored entries (None when the step is off)."""
+    stored entries (None when the step is off); ``join`` the running library a joined maneuver
+    joins (srbm.gait_join.RunningJoins.identity; None: it joins none)."""
     robot = config["robot"]
     ident = {"maneuver": config["maneuver"],
              "parameter": config["library"]["parameter"], "values": list(values),
@@ -115,6 +120,8 @@ def library_identity(config: Mapping[str, Any], values, fullbody: dict | None = 
         ident["objective"] = objective
     if fullbody is not None:
         ident["fullbody"] = fullbody
+    if join is not None:
+        ident["join"] = join
     return ident
 
 
@@ -257,8 +264,10 @@ def _build_locked(build: LibraryBuild, problem, out_dir: Path, make_fullbody: Ca
 def _solve_entry(problem, build: LibraryBuild, i: int, value: float, warm, lib_hash: str, fullbody):
     attempts = []
     result = None
+    join = build.joins(value) if build.joins is not None else None
+    overrides = {build.parameter: value, **(join.parameters() if join is not None else {})}
     for use_warm in ([True, False] if (warm is not None and build.warm_start) else [False]):
-        result = problem.solve({build.parameter: value}, warm=warm if use_warm else None,
+        result = problem.solve(overrides, warm=warm if use_warm else None,
                                meta={"library": build.name, "entry": i, "library_config_hash": lib_hash},
                                durations=entry_durations(problem, build.durations, value))
         worst = worst_violation(verify(result.trajectory))
@@ -276,7 +285,7 @@ def _solve_entry(problem, build: LibraryBuild, i: int, value: float, warm, lib_h
     if not last["converged"]:
         return record, None
     t0 = time.perf_counter()
-    result.trajectory, kinematics = fullbody.apply(result.trajectory)
+    result.trajectory, kinematics = fullbody.apply(result.trajectory, initial_qpos=None if join is None else join.qpos)
     record["retarget_time_s"] = time.perf_counter() - t0
     record["kinematics"] = kinematics
     record["feasible"] = None if kinematics is None else bool(kinematics["feasible"])

@@ -36,13 +36,15 @@ class FullBodyStep:
                                      f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
         self.last_qpos = None
 
-    def apply(self, tr: Trajectory) -> tuple[Trajectory, dict | None]:
-        """``(trajectory carrying qpos/qvel/residuals, verdict)``; unchanged and None when off."""
+    def apply(self, tr: Trajectory, initial_qpos=None) -> tuple[Trajectory, dict | None]:
+        """``(trajectory carrying qpos/qvel/residuals, verdict)``; unchanged and None when off.
+        The first knot's IK starts from ``initial_qpos`` (a joined turn: the running gait's
+        configuration there), else from the last trajectory's first knot, else standing."""
         if not self.enabled:
             return tr, None
         from srbm.fullbody import kinematics_verdict
 
-        motion = self.retargeter.run(tr, initial_qpos=None if self.last_qpos is None else self.last_qpos)
+        motion = self.retargeter.run(tr, initial_qpos=initial_qpos if initial_qpos is not None else self.last_qpos)
         self.last_qpos = motion.qpos[0]
         full = motion.attach(tr)
         full.meta = {**(full.meta or {}), "robot": self.robot.name}   # which robot the qpos is of (replay draws it)

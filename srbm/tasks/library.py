@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from srbm.library_build import LibraryBuild, build_library, entry_durations, library_identity, sweep_values
 from srbm.tasks import TASKS, ConfigError
 from srbm.tasks.fullbody import FullBodyStep, fullbody_identity
+from srbm.tasks.joins import join_at, join_point, running_joins
 from srbm.tasks.maneuver_config import build_problem
 
 IDENTITY_GROUPS = ("maneuver", "library", "constraints", "robot", "objective")   # what library_identity reads
@@ -32,10 +33,24 @@ def library_dir(cfg: DictConfig) -> Path:
     return directory
 
 
-def identity(cfg: DictConfig, values) -> dict:
-    """The library identity (:func:`srbm.library_build.library_identity`) of a composed config."""
+def identity(cfg: DictConfig, values, joins=None) -> dict:
+    """The library identity (:func:`srbm.library_build.library_identity`) of a composed config
+    (``joins``: the running library a joined maneuver joins, srbm.gait_join.RunningJoins)."""
     groups = {g: OmegaConf.to_container(cfg[g], resolve=True) for g in IDENTITY_GROUPS if cfg.get(g) is not None}
-    return library_identity(groups, values, fullbody=fullbody_identity(cfg))
+    return library_identity(groups, values, fullbody=fullbody_identity(cfg),
+                            join=joins.identity() if joins is not None else None)
+
+
+def entry_joins(cfg: DictConfig, parameter: str, values):
+    """``value -> GaitJoin`` for a joined maneuver's entries (None for one that joins nothing): the
+    running state at the entry's speed (the swept value, or the maneuver's speed), every value
+    checked against the running library before any solve."""
+    joins = running_joins(cfg)
+    if joins is None:
+        return None, None
+    speed, lead = join_point(cfg)
+    at = {float(v): join_at(joins, v if parameter == "speed" else speed, lead) for v in values}
+    return joins, lambda value: at[float(value)]
 
 
 @TASKS.register("library")
@@ -53,10 +68,11 @@ def library_task(cfg: DictConfig, out_dir: Path) -> dict:
                           f"its sweepable parameters: {sorted({n.split('.', 1)[1] for n in names})}")
     for value in values:
         entry_durations(problem, settings.get("durations"), value)  # a bad duration schedule fails before any solve
+    joins, join_of = entry_joins(cfg, lib.parameter, values)
     build = LibraryBuild(
         name=lib.name, parameter=lib.parameter, maneuver=cfg.maneuver.name, values=values, directory=directory,
-        identity=identity(cfg, values), config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
-        durations=settings.get("durations"), warm_start=bool(lib.get("warm_start", True)),
+        identity=identity(cfg, values, joins), config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
+        durations=settings.get("durations"), joins=join_of, warm_start=bool(lib.get("warm_start", True)),
         retry_cold=bool(lib.get("retry_cold", True)), overwrite=bool(lib.get("overwrite", False)),
         lock_timeout_s=float(lib.get("lock_timeout_s", 600.0)),
         plots=bool(cfg.output.plots), recording=bool(cfg.output.recording))

@@ -13,6 +13,7 @@ from srbm.errors import Infeasible, NotConverged
 from srbm.io import atomic_write_json
 from srbm.tasks import TASKS
 from srbm.tasks.fullbody import FullBodyStep
+from srbm.tasks.joins import join_at, join_point, running_joins
 from srbm.tasks.maneuver_config import build_problem
 from srbm.to.verify import verify, worst_violation
 
@@ -110,7 +111,9 @@ def format_summary(summary: dict) -> str:
 def solve_task(cfg: DictConfig, out_dir: Path) -> dict:
     problem = build_problem(cfg)
     step = FullBodyStep(cfg)   # the model first: a missing one must not cost a finished solve
-    result = problem.solve()
+    joins = running_joins(cfg)   # a joined turn: the running state it starts and ends in
+    join = join_at(joins, *join_point(cfg)) if joins is not None else None
+    result = problem.solve(join.parameters() if join is not None else None)
     checks = verify(result.trajectory) if cfg.output.verify else {}
     reason = failure_reason(result, checks)
     if reason:
@@ -123,7 +126,7 @@ def solve_task(cfg: DictConfig, out_dir: Path) -> dict:
             raise Infeasible(f"{problem.name}: no trajectory satisfies the constraints, the robot's workspace terms "
                              f"included (IPOPT: {result.status}); summary in {out_dir}/summary.json")
         raise NotConverged(f"{problem.name}: {reason}; no trajectory written (summary in {out_dir}/summary.json)")
-    result.trajectory, kinematics = step.apply(result.trajectory)
+    result.trajectory, kinematics = step.apply(result.trajectory, initial_qpos=join.qpos if join is not None else None)
     summary = write_outputs(result, cfg, out_dir, checks, robot=step.model if step.enabled else False)
     summary["build_time_s"] = problem.build_time
     summary["kinematics"] = kinematics
