@@ -53,8 +53,8 @@ def reference_feedforward_centre(env, step_end_time: np.ndarray) -> np.ndarray:
     """(N, motors) ``reference`` plus each robot's static support torques at that phase over kp."""
     ref = env.reference_at(step_end_time)
     joints = _reference_joints(env, ref)
-    tables = _feedforward(env).tables(env.references())        # (N, G + 1, 10), N m
-    u = np.asarray(ref["phase"], float) * FEEDFORWARD_GRID
+    tables = _feedforward(env).tables(env.references(step_end_time))        # (N, G + 1, 10), N m
+    u = np.asarray(ref.get("segment_phase", ref["phase"]), float) * FEEDFORWARD_GRID
     k = np.clip(np.floor(u).astype(int), 0, FEEDFORWARD_GRID - 1)
     frac = (u - k)[:, None]
     rows = np.arange(len(k))

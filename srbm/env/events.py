@@ -12,7 +12,7 @@ from srbm.registry import Registry
 
 EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
 MODES = ("startup", "reset", "interval")
-CONTEXT = ("t", "commands")     # keywords the env passes to the terms that take them
+CONTEXT = ("t", "commands", "turns")     # keywords the env passes to the terms that take them
 
 
 def step_length(sim, i: int) -> float:

@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from collections import OrderedDict
 from typing import Any
 
@@ -71,10 +72,12 @@ from srbm.env.actions import ACTION_CENTRES
 from srbm.env.commands import SpeedCommands
 from srbm.env.events import EVENT_TERMS
 from srbm.env.observations import ObservationManager
+from srbm import rotations as quat
 from srbm.env.path import reference_path
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES, reference_has_fullbody
 from srbm.env.terrain import Terrain
+from srbm.env.turns import Segment, TurnCommands, TurnLibraries, lead_phase, place, rotate_xy
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import RobotLayout, build_model, foot_site_point
 from srbm.env.schema import EnvConfig
@@ -131,6 +134,12 @@ def _per_motor(values, name: str, motors: int, robot: RobotModel) -> np.ndarray:
         return values
     raise ConfigError(f"env.pd.{name} (or robot.model.pd.{name}) needs {motors // 2} values (per leg, mirrored) "
                       f"or {motors}, got {values.size}")
+
+
+def _placed(yaw: float, p) -> np.ndarray:
+    """(3,) the point ``p`` rotated by ``yaw`` about z."""
+    p = np.asarray(p, float)
+    return np.array([*rotate_xy(yaw, p[:2]), p[2]])
 
 
 class LocomotionEnv(EnvBase):
@@ -194,6 +203,8 @@ class LocomotionEnv(EnvBase):
         self.terminations = TerminationManager(self.termination_cfg, self.robot)
         self.randomization = RandomizationManager(randomization_cfg, self.robot, registry=self.event_terms)
         self._has_interval_events = self.randomization.has("interval")
+        self.turn_libraries = TurnLibraries(cfg.turns.libraries)
+        self._check_turn_angles()
         self.episode_steps = int(cfg.episode_steps)
         self.clock_smoothing = float(cfg.clock_smoothing)
         # the settings read every step / reset (typed dataclasses: srbm/env/schema.py)
@@ -205,6 +216,15 @@ class LocomotionEnv(EnvBase):
                                       speed_range=self.speed_range)
         self._speed = np.zeros(n)           # the speed of each robot's reference: the commanded speed told
         self._ref_offset = np.zeros((n, 3))  # the shift that keeps the CoM path across a reference switch
+        self._ref_yaw = np.zeros(n)          # the rotation of the reference about z (its heading frame, after turns)
+        self._phase0 = np.zeros(n)           # gait phase = (phase0 + cycles * the reference's phase) mod 1
+        self._cycles = np.ones(n)
+        self._segment: list[Segment | None] = [None] * n   # the current segment, when a turn is
+        self._pending: list[list[Segment]] = [[] for _ in range(n)]   # scheduled segments (srbm.env.turns)
+        self._turning = np.zeros(n, bool)    # from a turn's request to its end
+        self._target_heading = np.zeros(n)   # the commanded heading (rad): the path's after the last turn
+        self.turns = TurnCommands(n, self.request_turn)
+        self.turn_log: list[list[dict]] = [[] for _ in range(n)]   # each accepted turn: times, angle, target
         self._path = np.zeros((n, 3))        # each robot's reference path: x0, y0 (m), heading (rad) (srbm.env.path)
         self._t0 = np.zeros(n)
         self._time = np.zeros(n)
@@ -305,32 +325,73 @@ class LocomotionEnv(EnvBase):
                 self._ref_cache.popitem(last=False)
         return ref
 
-    def reference_at(self, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Each robot's reference at its episode time (or at ``times`` (N,)), stacked (N, ...)."""
-        t = self._t0 + (self._time if times is None else np.asarray(times, float))
-        if self._ref_batch is None:   # rebuilt only after a reset changed some robot's reference
+    def _active(self, times: np.ndarray):
+        """Each robot's segment at episode ``times`` (N,): refs, t0, yaw, offset, phase0, cycles and
+        the segments themselves (None: the current running reference)."""
+        refs, t0, yaw, off = list(self._refs), self._t0.copy(), self._ref_yaw.copy(), self._ref_offset.copy()
+        phase0, cycles, segs = self._phase0.copy(), self._cycles.copy(), list(self._segment)
+        for i, pending in enumerate(self._pending):
+            for seg in pending:
+                if times[i] >= seg.start - 1e-9:
+                    refs[i], t0[i], yaw[i], off[i] = seg.ref, seg.t0, seg.yaw, seg.offset
+                    phase0[i], cycles[i], segs[i] = seg.phase0, seg.cycles, seg
+        return refs, t0, yaw, off, phase0, cycles, segs
+
+    def _batch(self, refs: list):
+        key = tuple(id(r) for r in refs)
+        if self._ref_batch is None or self._ref_batch[0] != key:   # rebuilt only when some reference changed
             unique: dict[int, int] = {}
-            refs, which = [], []
-            for ref in self._refs:
+            kept, which = [], []
+            for ref in refs:
                 if id(ref) not in unique:
-                    unique[id(ref)] = len(refs)
-                    refs.append(ref)
+                    unique[id(ref)] = len(kept)
+                    kept.append(ref)
                 which.append(unique[id(ref)])
-            self._ref_batch = (ReferenceBatch(refs, self.clock_smoothing), np.asarray(which))
-        batch, which = self._ref_batch
-        out = batch.at(t, which)
-        out["p"] = out["p"] + self._ref_offset
-        out["foot_pos"] = out["foot_pos"] + self._ref_offset[:, None, :]
+            self._ref_batch = (key, ReferenceBatch(kept, self.clock_smoothing), np.asarray(which))
+        return self._ref_batch[1], self._ref_batch[2]
+
+    def reference_at(self, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Each robot's reference at its episode time (or at ``times`` (N,)), stacked (N, ...),
+        in the world: its segment's reference rotated and shifted into place
+        (:func:`srbm.env.turns.place`). Besides the reference's keys: ``phase`` is the gait phase
+        (a turn's counts its steps as running's), ``segment_phase`` the reference's own,
+        ``turn_progress`` a turn's phase (0 outside turns) and ``heading`` the heading frame's yaw."""
+        times = self._time if times is None else np.asarray(times, float)
+        refs, t0, yaw, off, phase0, cycles, segs = self._active(times)
+        batch, which = self._batch(refs)
+        out = batch.at(t0 + times, which)
+        if np.any(yaw != 0.0):
+            out = place(out, yaw, off)
+        else:
+            out["p"] = out["p"] + off
+            out["foot_pos"] = out["foot_pos"] + off[:, None, :]
+        raw = out["phase"]
+        out["segment_phase"] = raw
+        turning = np.array([s is not None and s.angle != 0.0 for s in segs])
+        heading = yaw.copy()
+        if turning.any():
+            out["phase"] = np.where(turning, np.mod(phase0 + cycles * raw, 1.0), raw)
+            for i in np.flatnonzero(turning):
+                d = float(quat.yaw(out["q"][i])) - yaw[i] - segs[i].yaw0_local
+                heading[i] = yaw[i] + (d + np.pi) % (2 * np.pi) - np.pi
+        out["turn_progress"] = np.where(turning, raw, 0.0)
+        out["heading"] = heading
+        self._active_segments = segs
         return out
+
+    def references(self, times: np.ndarray | None = None) -> list[Any]:
+        """Each robot's reference (at its episode time, or at ``times`` (N,): a scheduled turn's or
+        running's after it where they have begun)."""
+        return list(self._refs) if times is None else self._active(np.asarray(times, float))[0]
 
     def _follow_commands(self) -> None:
         """Advance the commanded speeds by one step; switch the reference of every robot whose
-        reference speed changed (:mod:`srbm.env.commands`)."""
+        reference speed changed (:mod:`srbm.env.commands`). A turning robot's command is frozen."""
         step = self.sim.substeps * self.dt_sim
-        self.commands.advance(step)
+        self.commands.advance(np.where(self._turning, 0.0, step))
         for i in range(self.num_envs):
             speed = self.commands.reference_speed(i)
-            if speed != self._speed[i]:
+            if speed != self._speed[i] and not self._turning[i]:
                 self._switch_reference(i, speed)
 
     def _switch_reference(self, i: int, speed: float) -> None:
@@ -342,13 +403,91 @@ class LocomotionEnv(EnvBase):
         phase = clock / old.period - loops
         new = self._reference(speed)
         t0 = (loops + phase) * new.period - self._time[i]
-        p_old = old.com_position(clock) + self._ref_offset[i]
-        p_new = new.com_position(t0 + self._time[i])
-        self._ref_offset[i, :2] = p_old[:2] - p_new[:2]
+        yaw = self._ref_yaw[i]
+        p_old = rotate_xy(yaw, old.com_position(clock)) + self._ref_offset[i, :2]
+        p_new = rotate_xy(yaw, new.com_position(t0 + self._time[i]))
+        self._ref_offset[i, :2] = p_old - p_new
         self._t0[i] = t0
         self._speed[i] = speed
         self._refs[i] = new
-        self._ref_batch = None
+
+    # ------------------------------------------------------------------ turns (srbm.env.turns)
+    def _check_turn_angles(self) -> None:
+        """Every turn event's angles have a library (env.turns.libraries): a ConfigError otherwise."""
+        from srbm.env.turns import command_mix, random_turns, turn
+
+        for term in self.randomization.terms:
+            if term.func is turn:
+                self.turn_libraries.check(float(term.params.get("angle", 90.0)))
+            elif term.func is random_turns or term.func is command_mix:
+                for angle in term.params.get("angles", (90.0, -90.0)):
+                    self.turn_libraries.check(float(angle))
+
+    def request_turn(self, i: int, angle: float) -> str | None:
+        """Schedule robot ``i``'s turn by ``angle`` degrees (:mod:`srbm.env.turns`): None when
+        accepted, else why not (``"turning"``, ``"speed"``); an angle without a library is a ConfigError."""
+        libs = self.turn_libraries
+        libs.check(angle)
+        if self._turning[i]:
+            return "turning"
+        speed = float(self._speed[i])
+        lo, hi = libs.speed_range(angle)
+        if not lo - 1e-9 <= speed <= hi + 1e-9:
+            return "speed"
+        turn = libs.reference(angle, min(max(speed, lo), hi))
+        run, yaw, off = self._refs[i], float(self._ref_yaw[i]), self._ref_offset[i].copy()
+        period, phi = run.period, lead_phase(run, turn.traj)
+        clock = self._t0[i] + self._time[i]
+        k = math.ceil(clock / period - phi - 1e-9)
+        start_clock = (k + phi) * period                 # the lead foot's next touch-down
+        start = start_clock - self._t0[i]
+        p_start = _placed(yaw, run.com_position(start_clock)) + off
+        turn_off = p_start - _placed(yaw, turn.traj.p[0])
+        path = self._path[i].copy()
+        seg_turn = Segment(ref=turn, start=start, t0=-start, yaw=yaw, offset=turn_off, phase0=phi,
+                           cycles=len(turn.traj.modes) / len(run.traj.modes), angle=math.radians(angle),
+                           yaw0_local=float(quat.yaw(turn.traj.q[0])), path_rel=path[:2] - p_start[:2],
+                           path_heading0=float(path[2]))
+        end = start + turn.period
+        new_yaw = yaw + math.radians(angle)
+        clock_after = (1.0 + phi) * period
+        p_end = _placed(yaw, turn.traj.p[-1]) + turn_off
+        after_off = p_end - _placed(new_yaw, run.com_position(clock_after))
+        local = reference_path(run)
+        after_path = np.array([*(rotate_xy(new_yaw, local[:2]) + after_off[:2]), new_yaw + local[2]])
+        seg_after = Segment(ref=run, start=end, t0=clock_after - end, yaw=new_yaw, offset=after_off,
+                            path=after_path)
+        self._pending[i] = [seg_turn, seg_after]
+        self._turning[i] = True
+        self._target_heading[i] = after_path[2]
+        self.turn_log[i].append({"requested": float(self._time[i]), "start": float(start), "end": float(end),
+                                 "angle": float(angle), "speed": speed, "target_heading": float(after_path[2])})
+        return None
+
+    def _promote_segments(self) -> None:
+        """Make every scheduled segment that has begun the robot's current one."""
+        for i, pending in enumerate(self._pending):
+            while pending and self._time[i] >= pending[0].start - 1e-9:
+                seg = pending.pop(0)
+                self._refs[i], self._t0[i], self._ref_yaw[i] = seg.ref, seg.t0, seg.yaw
+                self._ref_offset[i] = seg.offset
+                self._phase0[i], self._cycles[i] = seg.phase0, seg.cycles
+                self._segment[i] = seg if seg.angle != 0.0 else None
+                if seg.path is not None:
+                    self._path[i] = seg.path
+                if seg.angle == 0.0 and not pending:
+                    self._turning[i] = False
+
+    def _current_path(self, ref: dict[str, np.ndarray]) -> np.ndarray:
+        """(N, 3) each robot's path; during a turn it turns with the turn reference's heading about
+        its CoM (continuous at both ends: srbm.env.turns)."""
+        path = self._path.copy()
+        for i, seg in enumerate(self._active_segments):
+            if seg is not None and seg.angle != 0.0:
+                d = float(ref["heading"][i] - seg.yaw)
+                path[i, :2] = ref["p"][i, :2] + rotate_xy(d, seg.path_rel)
+                path[i, 2] = seg.path_heading0 + d
+        return path
 
     # ------------------------------------------------------------------ reset
     def _reset_robot(self, i: int) -> None:
@@ -374,9 +513,15 @@ class LocomotionEnv(EnvBase):
         self._speed[i] = speed
         self.commands.reset(i, speed)
         self._ref_offset[i] = 0.0
+        self._ref_yaw[i] = self._phase0[i] = 0.0
+        self._cycles[i] = 1.0
+        self._segment[i] = None
+        self._pending[i] = []
+        self._turning[i] = False
+        self.turns.reset(i)
+        self.turn_log[i] = []
         self._path[i] = reference_path(ref)
-        if self._refs[i] is not ref:
-            self._ref_batch = None
+        self._target_heading[i] = self._path[i, 2]
         self._refs[i] = ref
         self._inertia[i] = np.asarray(ref.inertia, float)
         self._t0[i] = t0
@@ -421,13 +566,14 @@ class LocomotionEnv(EnvBase):
         if self._has_interval_events:
             for i in range(self.num_envs):
                 self.randomization.apply("interval", self.sim, i, self._rngs[i], t=float(self._time[i]),
-                                         commands=self.commands)
+                                         commands=self.commands, turns=self.turns)
             if self.commands.moving.any():
                 self._follow_commands()
         targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
         diverged = self.sim.step(targets)
         self._time += self.sim.substeps * self.dt_sim
         self._steps += 1
+        self._promote_segments()
         state = self._state(action, self._prev_action)
         self.last_state = state
         reward, contributions, self.last_reward_values = self.rewards.compute(state)
@@ -460,7 +606,9 @@ class LocomotionEnv(EnvBase):
         state.ref = self.reference_at()
         state.srbm_inertia = self._inertia.copy()
         state.steps = self._steps.copy()
-        state.path = self._path.copy()
+        state.path = self._current_path(state.ref)
+        state.heading = state.ref["heading"]
+        state.target_heading = self._target_heading.copy()
         return state
 
     def _observe(self, state: StepState) -> np.ndarray:
@@ -504,5 +652,4 @@ class LocomotionEnv(EnvBase):
     def episode_time(self) -> np.ndarray:
         return self._time.copy()
 
-    def references(self) -> list[Any]:
-        return list(self._refs)
+

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from srbm import rotations as quat
 from srbm.env.manager import TermManager, plain
 from srbm.env.path import heading_error, lateral_offset
 from srbm.registry import Registry
@@ -62,9 +63,16 @@ def observation(name: str, width: Callable[..., int] | int):
 
 
 @observation("base_orientation", 4)
-def base_orientation(env, state) -> np.ndarray:
-    """The base body's quaternion w x y z, world frame."""
-    return state.pelvis_quat
+def base_orientation(env, state, frame: str = "heading") -> np.ndarray:
+    """The base body's quaternion w x y z. ``frame: heading`` (default): in the heading frame, the
+    world turned by the reference's heading (:mod:`srbm.env.turns`; w >= 0 kept), which is the
+    world frame until a robot's first turn (the paper's layout, unchanged there) and gives the
+    same numbers for the same motion in the new heading after one; ``world``: the world frame."""
+    if frame not in ("heading", "world"):
+        raise ValueError(f"base_orientation frame must be heading or world, not {frame!r}")
+    if frame == "world" or state.heading is None or not np.any(state.heading):
+        return state.pelvis_quat
+    return quat.canonical(quat.mul(quat.from_yaw(-np.asarray(state.heading, float)), state.pelvis_quat))
 
 
 @observation("base_angular_velocity", 3)
@@ -130,6 +138,27 @@ def path_heading_error(env, state) -> np.ndarray:
     for the small errors of straight running."""
     error = heading_error(state)
     return np.stack([np.sin(error), np.cos(error)], axis=1)
+
+
+def _heading(state) -> np.ndarray:
+    """(N,) the heading frame's yaw (srbm.env.turns; 0 without turns)."""
+    return np.zeros(state.com.shape[0]) if state.heading is None else np.asarray(state.heading, float)
+
+
+@observation("heading_command", 2)
+def heading_command(env, state) -> np.ndarray:
+    """sin and cos of the commanded heading minus the pelvis heading (rad, left positive): the
+    target of the last requested turn from its request on (0 error in straight running)."""
+    target = _heading(state) if state.target_heading is None else np.asarray(state.target_heading, float)
+    error = target - quat.yaw(state.pelvis_quat)
+    return np.stack([np.sin(error), np.cos(error)], axis=1)
+
+
+@observation("turn_progress", 1)
+def turn_progress(env, state) -> np.ndarray:
+    """The turn reference's own clock: 0 -> 1 over a turn, 0 outside turns (srbm.env.turns)."""
+    progress = state.ref.get("turn_progress")
+    return np.zeros((state.com.shape[0], 1)) if progress is None else np.asarray(progress, float)[:, None]
 
 
 @dataclass(frozen=True)

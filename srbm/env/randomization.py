@@ -51,6 +51,7 @@ from srbm.env.manager import TermManager
 # the command and terrain modules register their events into the same registry
 from srbm.env import commands as _commands  # noqa: F401
 from srbm.env import terrain as _terrain  # noqa: F401
+from srbm.env import turns as _turns  # noqa: F401
 
 
 def _uniform(rng: np.random.Generator, lo_hi, size=None):

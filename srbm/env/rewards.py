@@ -15,11 +15,13 @@ Reference terms (paper section V; coefficients are the config weights, d(q1, q2)
 the rotation between two orientations):
 
 * ``orientation``            r_q = exp(-scale d(q_pelvis, q_ref))
-* ``com_velocity``           r_v = exp(-scale |v_a - v_a^ref|), one term per axis a
+* ``com_velocity``           r_v = exp(-scale |v_a - v_a^ref|), one term per axis a of the heading
+  frame (the world turned by the reference's heading, :func:`to_heading`; the world frame until a
+  turn, :mod:`srbm.env.turns`, so that x stays the running direction after one)
 * ``angular_momentum``       r_L = exp(-scale ||L - L^ref||), L = J w_pelvis (the paper's L = J w:
   J the SRBM inertia, w the pelvis angular velocity, pelvis frame), L^ref = J w^ref (SRBM body
   frame); ``model: whole_body`` compares MuJoCo's whole-body angular momentum instead
-* ``foot_position``          r_pf = mean_feet exp(-|scale ((p_f - p_c) - (p_f - p_c)^ref)_a|)
+* ``foot_position``          r_pf = mean_feet exp(-|scale ((p_f - p_c) - (p_f - p_c)^ref)_a|), heading frame
 * ``clock``                  r_clock = exp(-|F_clock|), F_clock = sum_feet (1 - c_f) force_scale
   |F_f| + c_f speed_scale |v_f| with c_f the reference's piecewise-linear contact clock, F_f the
   floor's net force on foot f, v_f the foot point's velocity
@@ -35,8 +37,8 @@ Reference-free terms (periodic reward composition, Siekmann et al. 2021), on the
 
 * ``periodic_foot_force``    mean_feet exp(-force_scale E[I_swing,f(phase)] |F_f|)
 * ``periodic_foot_speed``    mean_feet exp(-speed_scale E[I_stance,f(phase)] |v_f|)
-* ``velocity_command``       exp(-scale |v_a - v_a^cmd|), v^cmd = (speed, 0, 0)
-* ``upright``                exp(-scale d(q_pelvis, identity))
+* ``velocity_command``       exp(-scale |v_a - v_a^cmd|), v^cmd = (speed, 0, 0), heading frame
+* ``upright``                exp(-scale d(q_pelvis, heading)): level, facing the heading frame's x
 * ``action_rate``            exp(-scale ||a - a_prev||)
 """
 
@@ -63,6 +65,17 @@ def _axis(axis: str) -> int:
         raise ValueError(f"axis must be one of x, y, z, not {axis!r}") from None
 
 
+def to_heading(state: StepState, v: np.ndarray) -> np.ndarray:
+    """World vectors (N, ..., 3) in each robot's heading frame (the world turned by the
+    reference's heading, :mod:`srbm.env.turns`): the world frame itself before any turn."""
+    if state.heading is None or not np.any(state.heading):
+        return v
+    psi = -np.asarray(state.heading, float).reshape((-1,) + (1,) * (v.ndim - 2))
+    c, s = np.cos(psi), np.sin(psi)
+    x, y = v[..., 0], v[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y, v[..., 2]], axis=-1)
+
+
 # ---------------------------------------------------------------------- reference terms
 @REWARD_TERMS.register("orientation")
 def orientation(state: StepState, scale: float = 1.0) -> np.ndarray:
@@ -72,7 +85,7 @@ def orientation(state: StepState, scale: float = 1.0) -> np.ndarray:
 @REWARD_TERMS.register("com_velocity")
 def com_velocity(state: StepState, axis: str = "x", scale: float = 1.0) -> np.ndarray:
     a = _axis(axis)
-    return np.exp(-scale * np.abs(state.com_vel[:, a] - state.ref["v"][:, a]))
+    return np.exp(-scale * np.abs(to_heading(state, state.com_vel)[:, a] - to_heading(state, state.ref["v"])[:, a]))
 
 
 @REWARD_TERMS.register("angular_momentum")
@@ -107,8 +120,8 @@ def angular_momentum(state: StepState, scale: float = 1.0, frame: str = "body", 
 @REWARD_TERMS.register("foot_position")
 def foot_position(state: StepState, axis: str = "x", scale: float = 20.0) -> np.ndarray:
     a = _axis(axis)
-    robot = state.foot_pos[:, :, a] - state.com[:, None, a]
-    ref = state.ref["foot_pos"][:, :, a] - state.ref["p"][:, None, a]
+    robot = to_heading(state, state.foot_pos - state.com[:, None, :])[:, :, a]
+    ref = to_heading(state, state.ref["foot_pos"] - state.ref["p"][:, None, :])[:, :, a]
     return np.exp(-np.abs(scale * (robot - ref))).mean(axis=1)
 
 
@@ -206,13 +219,13 @@ def periodic_foot_speed(state: StepState, offsets: list[float] = (0.0, 0.5), sta
 def velocity_command(state: StepState, axis: str = "x", scale: float = 1.0) -> np.ndarray:
     a = _axis(axis)
     target = state.speed if a == 0 else np.zeros_like(state.speed)
-    return np.exp(-scale * np.abs(state.com_vel[:, a] - target))
+    return np.exp(-scale * np.abs(to_heading(state, state.com_vel)[:, a] - target))
 
 
 @REWARD_TERMS.register("upright")
 def upright(state: StepState, scale: float = 1.0) -> np.ndarray:
-    identity = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), state.pelvis_quat.shape)
-    return np.exp(-scale * quat.angle(state.pelvis_quat, identity))
+    heading = np.zeros(state.pelvis_quat.shape[0]) if state.heading is None else np.asarray(state.heading, float)
+    return np.exp(-scale * quat.angle(state.pelvis_quat, quat.from_yaw(heading)))
 
 
 @REWARD_TERMS.register("action_rate")

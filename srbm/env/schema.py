@@ -97,6 +97,16 @@ class CommandConfig:
 
 
 @dataclass
+class TurnsConfig:
+    """Turn commands (srbm/env/turns.py): the joined-turn libraries by angle (deg, + left) ->
+    library directory (relative: to the working directory, else to the repository); loaded only
+    when a turn is asked for."""
+
+    libraries: dict[str, str] = field(default_factory=lambda: {
+        "90": "outputs/libraries/joined_turn_speeds", "-90": "outputs/libraries/joined_turn_right_speeds"})
+
+
+@dataclass
 class TerrainConfig:
     """The floor as a height field (srbm/env/terrain.py), shaped by the `terrain` event."""
 
@@ -186,6 +196,7 @@ class EnvConfig:
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     command: CommandConfig = field(default_factory=CommandConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    turns: TurnsConfig = field(default_factory=TurnsConfig)
     jiminy: JiminyConfig = field(default_factory=JiminyConfig)   # the jiminy backend's (unused by mujoco)
     # actuation delay (s, a whole number of physics steps below one policy step): a step's new
     # set-points take effect this long after the step starts; the previous ones hold until then

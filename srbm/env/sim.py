@@ -87,6 +87,8 @@ class StepState:
     steps: np.ndarray | None = None           # (N,) policy steps taken in the episode
     path: np.ndarray | None = None            # (N, 3) each robot's reference path: x0, y0 (m), heading (rad)
                                               # (srbm.env.path); None: the world x axis
+    heading: np.ndarray | None = None         # (N,) the reference's heading frame, yaw (rad; srbm.env.turns); None: 0
+    target_heading: np.ndarray | None = None  # (N,) the commanded heading (rad): the path's after the last turn
 
 
 class BatchedRobot:

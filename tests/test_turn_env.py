@@ -1,0 +1,198 @@
+"""Turn commands in the environment (issue 24, srbm/env/turns.py): the reference spliced running ->
+joined turn -> running in the new heading, the heading frame of the observation and the rewards.
+
+The turn libraries take minutes to build, so these tests read the built ones
+(outputs/libraries/run_speeds, joined_turn_speeds, joined_turn_right_speeds: `python -m srbm
+library=<name>`) with the running library they were joined to, and are skipped without them.
+
+Tolerances: the splices are within 1e-5 (m, m/s, rad) of continuous, or within 1e-5 of the
+running reference's own jump at the same phase of its loop (its swing foot's stored point and its
+loop closure in orientation, 4e-3 rad, jump there too).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from conftest import cassie_xml
+from env_fixtures import compose as env_compose
+
+from srbm import rotations as quat
+from srbm.env import make_env
+from srbm.errors import ConfigError
+from srbm.library import Library
+
+LIBS = Path(__file__).resolve().parents[1] / "outputs" / "libraries"
+TURN_LIBS = {"90": str(LIBS / "joined_turn_speeds"), "-90": str(LIBS / "joined_turn_right_speeds")}
+TOL = 1e-5
+
+pytestmark = pytest.mark.skipif(not all((Path(p) / "index.json").is_file() for p in
+                                        [*TURN_LIBS.values(), str(LIBS / "run_speeds")]),
+                                reason="needs the built libraries run_speeds, joined_turn_speeds, joined_turn_right_speeds")
+
+
+@pytest.fixture(scope="module")
+def running():
+    return Library.load(LIBS / "run_speeds")
+
+
+def _env(running, terms=None, speed=2.0, observation="paper_turn", num_envs=1):
+    cfg = env_compose("reference", "none", [f"env/observation={observation}", "env.pd.centre=reference",
+                                            f"env.command.speed={speed}", "env.init.random_phase=false"])
+    cfg.env.turns.libraries = TURN_LIBS
+    return make_env(cfg.env, cfg.reward, {"name": "turns", "terms": terms or {}}, running, mjcf=cassie_xml(),
+                    num_envs=num_envs, seed=1)
+
+
+def _jump(ref_at, t):
+    a, b = ref_at(np.array([t - 1e-7])), ref_at(np.array([t + 1e-7]))
+    return {"p": np.abs(a["p"] - b["p"]).max(), "v": np.abs(a["v"] - b["v"]).max(),
+            "q": float(quat.angle(a["q"], b["q"]).max()), "feet": np.abs(a["foot_pos"] - b["foot_pos"]).max(axis=-1)[0],
+            "phase": abs((b["phase"] - a["phase"] + 0.5) % 1.0 - 0.5)[0]}
+
+
+@pytest.mark.parametrize("angle", [90.0, -90.0])
+def test_the_spliced_reference_is_continuous_at_both_splices(running, angle):
+    env = _env(running)
+    env.reset()
+    env.step_arrays(np.zeros((1, 10)))
+    assert env.request_turn(0, angle) is None
+    log = env.turn_log[0][-1]
+    run = env.references()[0]
+    phi = 0.0 if angle > 0 else 0.5           # the lead foot's touch-down: left at 0, right at 0.5
+    seam = _jump(lambda t: {k: np.atleast_1d(v)[None] if np.ndim(v) < 2 else v[None]
+                            for k, v in run.at(float(t[0])).items()}, (1.0 + phi) * run.period)
+    for key in ("start", "end"):
+        jump = _jump(env.reference_at, log[key])
+        assert jump["p"] < TOL and jump["v"] < TOL and jump["phase"] < TOL, (key, jump)
+        assert jump["q"] < seam["q"] + TOL, (key, jump, seam)
+        assert np.all(jump["feet"] < seam["feet"] + TOL), (key, jump, seam)
+        assert np.all((jump["feet"] < TOL) | (np.abs(jump["feet"] - seam["feet"]) < TOL)), (key, jump, seam)
+    # the turn starts at the lead foot's touch-down and lasts 3 running periods
+    assert ((env._t0[0] + log["start"]) / run.period - phi + 0.5) % 1.0 == pytest.approx(0.5, abs=1e-6)
+    assert log["end"] - log["start"] == pytest.approx(3 * run.period, rel=1e-5)
+    assert env.request_turn(0, angle) == "turning"          # a turn during a turn is refused
+
+
+def test_after_a_left_turn_at_2_mps_the_reference_and_the_path_head_90_degrees(running):
+    env = _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"time": 0.2, "angle": 90}}})
+    td = env.reset()
+    for _ in range(int(3.0 / env.policy_dt)):            # request at 0.2 s, the turn ends by ~2.4 s
+        td["action"] = torch.zeros(1, 10)
+        td = env.step(td)["next"]
+    log = env.turn_log[0]
+    assert len(log) == 1 and env._time[0] > log[0]["end"]
+    ref = env.reference_at()
+    state = env.last_state
+    run_yaw = float(quat.yaw(env.references()[0].at(0.0)["q"]))   # the running cycle's own yaw at phase 0
+    later = env.reference_at(env.episode_time + 0.5)
+    assert ref["heading"][0] == pytest.approx(np.pi / 2, abs=1e-9)
+    assert np.degrees(np.arctan2(*(later["p"][0, 1::-1] - ref["p"][0, 1::-1]))) == pytest.approx(90.0, abs=3.0)
+    assert np.degrees(quat.yaw(ref["q"][0]) - run_yaw) == pytest.approx(90.0, abs=3.0)   # the gait's yaw sway
+    assert np.degrees(state.path[0, 2]) == pytest.approx(90.0, abs=0.1)
+    assert state.target_heading[0] == pytest.approx(state.path[0, 2])
+    assert float(ref["turn_progress"][0]) == 0.0 and not env._turning[0]
+
+
+def test_an_env_with_turn_events_passes_check_env_specs(running):
+    from torchrl.envs.utils import check_env_specs
+
+    env = _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"time": 0.0, "angle": -90}},
+                         "random": {"func": "random_turns", "mode": "interval", "params": {"probability": 1.0}}},
+               num_envs=2)
+    check_env_specs(env, seed=0)
+    assert env.obs_slices["heading_command"].stop - env.obs_slices["heading_command"].start == 2
+    assert env.observation_spec["observation"].shape[-1] == 50
+
+
+def _rotated(state, angle: float):
+    """The same robot state turned by ``angle`` about the world z axis through the origin, with its
+    command, path and heading frame turned with it."""
+    s = copy.deepcopy(state)
+    R = quat.yaw_matrix(angle)
+    qz = quat.from_yaw(angle)
+    vec = lambda v: v @ R.T                                          # noqa: E731
+    for name in ("pelvis_pos", "com", "com_vel", "angmom", "foot_pos", "foot_vel", "foot_grf"):
+        setattr(s, name, vec(getattr(s, name)))
+    s.pelvis_quat = quat.canonical(quat.mul(qz, s.pelvis_quat))
+    s.pelvis_rot = np.einsum("ij,njk->nik", R, s.pelvis_rot)
+    s.foot_quat = quat.mul(qz, s.foot_quat)
+    s.qpos = s.qpos.copy()
+    s.qpos[:, 0:3] = vec(s.qpos[:, 0:3])
+    s.qpos[:, 3:7] = quat.mul(qz, s.qpos[:, 3:7])
+    s.path = s.path.copy()
+    s.path[:, :2] = s.path[:, :2] @ R[:2, :2].T
+    s.path[:, 2] += angle
+    s.heading = s.heading + angle
+    s.target_heading = s.target_heading + angle
+    ref = dict(s.ref)
+    for name in ("p", "v", "foot_pos", "foot_force"):
+        ref[name] = vec(ref[name])
+    ref["q"] = quat.mul(qz, ref["q"])
+    s.ref = ref
+    return s
+
+
+def test_the_observation_and_the_reward_are_the_same_for_the_same_state_turned_90_degrees(running):
+    env = _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"time": 0.0, "angle": 90}}})
+    td = env.reset()
+    for _ in range(30):                                     # into the turn
+        td["action"] = torch.zeros(1, 10)
+        td = env.step(td)["next"]
+    state = env.last_state
+    assert 0 < state.ref["turn_progress"][0] < 1
+    turned = _rotated(state, np.pi / 2)
+    obs = env.observations.compute(env, state, env._rngs)
+    obs_turned = env.observations.compute(env, turned, env._rngs)
+    np.testing.assert_allclose(obs_turned, obs, atol=1e-5)
+    rewards = env.rewards.compute(state)[2]
+    for name, value in env.rewards.compute(turned)[2].items():
+        np.testing.assert_allclose(value, rewards[name], atol=1e-6, err_msg=name)
+
+
+def test_a_turn_angle_without_a_library_is_one_line(running):
+    with pytest.raises(ConfigError, match=r"^turn angle 45 deg is not in env.turns.libraries \(angles: -90, 90\)$"):
+        _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"angle": 45}}})
+    env = _env(running)
+    with pytest.raises(ConfigError, match="turn angle 30 deg"):
+        env.request_turn(0, 30.0)
+    env_slow = _env(running, speed=0.3)
+    assert env_slow.request_turn(0, 90.0) == "speed"         # below the turn library's 0.5 m/s: refused
+
+
+def test_a_second_random_turn_waits_for_the_first_to_end(running):
+    env = _env(running, {"turns": {"func": "random_turns", "mode": "interval",
+                                   "params": {"probability": 1.0, "count": [2, 2], "window": [0.1, 0.2],
+                                              "angles": [90]}}})
+    env.reset()
+    for _ in range(int(2.6 / env.policy_dt)):
+        env.step_arrays(np.zeros((1, 10)))
+    log = env.turn_log[0]
+    assert len(log) == 2 and log[1]["requested"] >= log[0]["end"] - 1e-9
+    assert log[1]["target_heading"] == pytest.approx(np.pi, abs=1e-6)     # turned twice: 180°
+
+
+def test_the_command_mix_draws_turns_speed_steps_and_plain_running_in_its_fractions():
+    from types import SimpleNamespace
+
+    from srbm.env.commands import SpeedCommands
+    from srbm.env.turns import TurnCommands, command_mix
+
+    sim = SimpleNamespace(substeps=np.array([50]), base=SimpleNamespace(opt=SimpleNamespace(timestep=0.0005)))
+    asked = []
+    turns = TurnCommands(1, lambda i, angle: asked.append(angle))
+    commands = SpeedCommands(1, rate=2.0, quantum=0.1, speed_range=(0.5, 3.0))
+    rng = np.random.default_rng(0)
+    kinds = []
+    for _ in range(2000):
+        command_mix(sim, 0, rng, t=0.0, turns=turns, commands=commands)
+        kinds.append("turn" if turns.planned[0] else "step" if turns.step_plan[0] else "plain")
+        assert all(0.5 <= when <= 4.0 and angle in (90.0, -90.0) for when, angle in turns.planned[0])
+        assert 1 <= len(turns.planned[0]) <= 2 or not turns.planned[0]
+    share = {k: kinds.count(k) / len(kinds) for k in ("turn", "step", "plain")}
+    assert share["turn"] == pytest.approx(0.5, abs=0.04) and share["step"] == pytest.approx(0.25, abs=0.04)
+    assert not asked                                            # nothing is asked for at t = 0
