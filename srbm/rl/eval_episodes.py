@@ -8,7 +8,8 @@ Per speed it gives
 
 * ``mean_episode_length``, ``survived_fraction`` (the fraction of full episodes) and
   ``episode_lengths``;
-* ``speed_error``: mean over episodes of |mean of v_x - v_goal over the episode| (m/s), v_goal
+* ``speed_error``: mean over episodes of |mean of v_x - v_goal over the episode| (m/s; v_x forward
+  in the reference's heading frame, the world x until a turn: :mod:`srbm.env.turns`), v_goal
   the speed asked for at each step (``v_cmd`` unless an event changes it: :mod:`srbm.env.commands`);
 * ``vx_error``: mean over episodes of the episode's mean |v_x - v_x^ref| (m/s), likewise
   ``orientation_error_deg`` (pelvis vs SRBM), ``foot_x_error`` / ``foot_y_error`` (feet
@@ -20,7 +21,13 @@ Per speed it gives
 * with ``recover_after`` (s, a disturbance's time): ``recovery_times``, per full episode the time
   from ``recover_after`` until the CoM's forward speed, averaged over a centred window of
   ``RECOVERY_WINDOW`` s, comes within ``RECOVERY_TOLERANCE`` of v_goal for the rest of the episode
-  (0: it never left; None: it never came back), and their mean and largest.
+  (0: it never left; None: it never came back), and their mean and largest;
+* where a turn was asked for (a ``turn`` or ``random_turns`` event, :mod:`srbm.env.turns`):
+  ``turns``, issue 24's turn success of each episode's first accepted turn: no fall, and
+  ``TURN_JUDGE_AFTER`` s after the turn's end the pelvis heading within ``TURN_HEADING_TOL_DEG`` of
+  the target and the CoM's speed along it (averaged over ``RECOVERY_WINDOW`` s) within
+  ``TURN_SPEED_TOL`` of the command; an episode cut by its time limit before then is not judged,
+  one whose turn was refused counts as ``refused``.
 """
 
 from __future__ import annotations
@@ -35,10 +42,36 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from srbm import rotations as quat
 from srbm.env.path import lateral_offset
+from srbm.env.rewards import to_heading
 
 ERROR_KEYS = ("vx_error", "orientation_error_deg", "foot_x_error", "foot_y_error")
 RECOVERY_WINDOW = 0.5        # s, the forward speed's moving average (about one running stride)
 RECOVERY_TOLERANCE = 0.2     # m/s
+TURN_JUDGE_AFTER = 2.0       # s after a turn's end (issue 24)
+TURN_HEADING_TOL_DEG = 10.0
+TURN_SPEED_TOL = 0.25        # m/s
+
+
+def turn_outcome(log: list[dict], refused: int, time: np.ndarray, yaw: np.ndarray, vel: np.ndarray,
+                 goal: np.ndarray, length: int, fell: bool) -> dict[str, Any] | None:
+    """One episode's turn verdict (module docstring) from its accepted turns ``log``
+    (:attr:`LocomotionEnv.turn_log`), its refused count and its per-step time, pelvis yaw, CoM
+    planar velocity (steps, 2) and goal speed; None: no turn asked for."""
+    if not log:
+        return {"outcome": "refused", "success": False} if refused else None
+    turn = log[0]
+    judge = turn["end"] + TURN_JUDGE_AFTER
+    t = time[:length]
+    if length == 0 or t[-1] < judge:
+        return {"outcome": "fell" if fell else "not_judged", "success": False if fell else None, **turn}
+    k = int(np.searchsorted(t, judge))
+    error = float(np.degrees((yaw[k] - turn["target_heading"] + np.pi) % (2 * np.pi) - np.pi))
+    window = (t >= judge - 0.5 * RECOVERY_WINDOW) & (t <= judge + 0.5 * RECOVERY_WINDOW)
+    direction = np.array([np.cos(turn["target_heading"]), np.sin(turn["target_heading"])])
+    speed = float(np.mean(vel[:length][window] @ direction))
+    ok = abs(error) <= TURN_HEADING_TOL_DEG and abs(speed - float(goal[k])) <= TURN_SPEED_TOL
+    return {"outcome": "success" if ok else "missed", "success": bool(ok), "heading_error_deg": error,
+            "speed": speed, "goal": float(goal[k]), **turn}
 
 
 def episode_env_configs(env_cfg, speed: float) -> dict[str, Any]:
@@ -52,9 +85,10 @@ def _step_errors(state) -> dict[str, np.ndarray]:
     ref = state.ref
     rel = state.foot_pos - state.com[:, None, :]
     rel_ref = ref["foot_pos"] - ref["p"][:, None, :]
+    vx, vx_ref = to_heading(state, state.com_vel)[:, 0], to_heading(state, ref["v"])[:, 0]   # forward, after turns too
     return {
-        "vx": state.com_vel[:, 0],
-        "vx_error": np.abs(state.com_vel[:, 0] - ref["v"][:, 0]),
+        "vx": vx,
+        "vx_error": np.abs(vx - vx_ref),
         "orientation_error_deg": np.degrees(quat.angle(state.pelvis_quat, ref["q"])),
         "foot_x_error": np.abs(rel[..., 0] - rel_ref[..., 0]).mean(axis=1),
         "foot_y_error": np.abs(rel[..., 1] - rel_ref[..., 1]).mean(axis=1),
@@ -97,7 +131,10 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
         base = env.base_env
         full = min(int(steps), int(base.episode_steps))
         sums = {k: np.zeros(n) for k in ("vx", "vx_goal", *ERROR_KEYS)}
-        traces: dict[str, list[np.ndarray]] = {"time": [], "vx": [], "goal": [], "y_offset": []}
+        traces: dict[str, list[np.ndarray]] = {"time": [], "vx": [], "goal": [], "y_offset": [], "yaw": [],
+                                               "vxy": []}
+        turn_logs: list[list[dict]] = [[] for _ in range(n)]
+        refused = np.zeros(n, int)
 
         def accumulate(alive: np.ndarray) -> None:
             state = base.last_state
@@ -110,6 +147,11 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
             traces["vx"].append(errors["vx"])
             traces["goal"].append(goal)
             traces["y_offset"].append(np.abs(lateral_offset(state)))
+            traces["yaw"].append(quat.yaw(state.pelvis_quat))
+            traces["vxy"].append(state.com_vel[:, :2].copy())
+            for i in np.flatnonzero(alive):          # the first episode's turns (a reset clears them)
+                turn_logs[i] = [dict(x) for x in getattr(base, "turn_log", [[]] * n)[i]]
+                refused[i] = int(base.turns.refused[i]) if hasattr(base, "turns") else 0
 
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             first = run_first_episodes(env, models.collect_policy, full, accumulate, base.termination_reasons)
@@ -134,6 +176,15 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
     ends = [float(trace["y_offset"][i, lengths[i] - 1]) for i in full_episodes]
     out["lateral_offset_end"] = ends
     out["max_lateral_offset_end"] = max(ends) if ends else None
+    verdicts = [turn_outcome(turn_logs[i], int(refused[i]), trace["time"][i], trace["yaw"][i], trace["vxy"][i],
+                             trace["goal"][i], int(lengths[i]), reasons[i] != "time_limit") for i in range(n)]
+    asked = [v for v in verdicts if v is not None]
+    if asked:
+        judged = [v for v in asked if v["success"] is not None]
+        out["turns"] = {"asked": len(asked), "judged": len(judged),
+                        "succeeded": sum(bool(v["success"]) for v in judged),
+                        "success_fraction": (sum(bool(v["success"]) for v in judged) / len(judged)) if judged else None,
+                        "outcomes": dict(Counter(v["outcome"] for v in asked)), "episodes": verdicts}
     if recover_after is not None:
         times = [recovery_times(trace["time"][i], trace["vx"][i], trace["goal"][i], int(lengths[i]),
                                 float(recover_after)) for i in full_episodes]

@@ -122,7 +122,8 @@ def check_variants(base: Mapping[str, Any] | None, found: list[dict[str, Any]],
 
 
 ROW_KEYS = ("episodes", "steps", "survived_fraction", "mean_episode_length", "speed_error", "termination_reasons",
-            "max_lateral_offset_end", "recovered_fraction", "mean_recovery_time", "max_recovery_time", "recovery_times")
+            "max_lateral_offset_end", "recovered_fraction", "mean_recovery_time", "max_recovery_time", "recovery_times",
+            "turns")
 
 
 def run(models, make_factory, found: list[dict[str, Any]], speeds, episodes: int, steps: int, seeds,
@@ -210,6 +211,20 @@ def table(rows: list[dict[str, Any]]) -> str:
                 known = [x for x in times if x is not None]
                 parts.append(f"{len(known) / len(times):.0%}, {np.mean(known):.2f} / {max(known):.2f}"
                              if known else ("none" if times else ""))
+            lines.append(f"| {label} | " + " | ".join(parts) + " |")
+    turning = [label for label in labels if any(r.get("turns") for r in rows if r["variant"] == label)]
+    if turning:
+        lines += ["", ("Turn success (issue 24; srbm/rl/eval_episodes.py): no fall, and 2 s after the turn the "
+                       "heading within 10° of the target and the speed within 0.25 m/s: succeeded / judged "
+                       "episodes (those that were asked for a turn)."), "",
+                  "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |",
+                  "| --- |" + " --- |" * len(speeds)]
+        for label in turning:
+            parts = []
+            for s in speeds:
+                found = [r["turns"] for r in cells.get((label, s), []) if r.get("turns")]
+                won, judged = sum(f["succeeded"] for f in found), sum(f["judged"] for f in found)
+                parts.append(f"{won}/{judged}" if found else "")
             lines.append(f"| {label} | " + " | ".join(parts) + " |")
     lines += ["", "Largest lateral offset of the CoM from the reference path at the end of a full episode (m).", "",
               "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |", "| --- |" + " --- |" * len(speeds)]
