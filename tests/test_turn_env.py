@@ -196,3 +196,20 @@ def test_the_command_mix_draws_turns_speed_steps_and_plain_running_in_its_fracti
     share = {k: kinds.count(k) / len(kinds) for k in ("turn", "step", "plain")}
     assert share["turn"] == pytest.approx(0.5, abs=0.04) and share["step"] == pytest.approx(0.25, abs=0.04)
     assert not asked                                            # nothing is asked for at t = 0
+
+
+def test_turn_success_is_judged_2_s_after_the_turn_on_heading_and_speed():
+    from srbm.rl.eval_episodes import turn_outcome
+
+    t = np.arange(1, 401) * 0.025
+    log = [{"start": 1.0, "end": 3.0, "target_heading": np.pi / 2, "angle": 90.0}]
+    heading = np.where(t > 3.0, np.pi / 2 + np.radians(5.0), 0.0)
+    vel = np.stack([np.zeros_like(t), np.full_like(t, 1.9)], axis=1)          # 1.9 m/s along +y
+    goal = np.full_like(t, 2.0)
+    assert turn_outcome(log, 0, t, heading, vel, goal, 400, False)["outcome"] == "success"
+    assert turn_outcome(log, 0, t, heading + np.radians(6.0), vel, goal, 400, False)["outcome"] == "missed"
+    assert turn_outcome(log, 0, t, heading, 0.8 * vel, goal, 400, False)["outcome"] == "missed"
+    assert turn_outcome(log, 0, t, heading, vel, goal, 150, True)["success"] is False          # fell
+    assert turn_outcome(log, 0, t, heading, vel, goal, 150, False)["success"] is None           # cut short
+    assert turn_outcome([], 1, t, heading, vel, goal, 400, False)["outcome"] == "refused"
+    assert turn_outcome([], 0, t, heading, vel, goal, 400, False) is None

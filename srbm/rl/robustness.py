@@ -180,6 +180,23 @@ def record(models, make_factory, found: list[dict[str, Any]], speed: float, step
     return out
 
 
+def _turn_cell(cell: list[dict[str, Any]]) -> str:
+    found = [r["turns"] for r in cell if r.get("turns")]
+    return f"{sum(f['succeeded'] for f in found)}/{sum(f['judged'] for f in found)}" if found else ""
+
+
+def _turn_table(rows, labels, speeds, cells) -> list[str]:
+    """The turn success of the variants that asked for turns (issue 24), as Markdown lines."""
+    turning = [label for label in labels if any(r.get("turns") for r in rows if r["variant"] == label)]
+    if not turning:
+        return []
+    head = ["", ("Turn success (issue 24; srbm/rl/eval_episodes.py): no fall, and 2 s after the turn the heading "
+                 "within 10° of the target and the speed within 0.25 m/s: succeeded / judged episodes."), "",
+            "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |", "| --- |" + " --- |" * len(speeds)]
+    return head + [f"| {label} | " + " | ".join(_turn_cell(cells.get((label, s), [])) for s in speeds) + " |"
+                   for label in turning]
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     """The rows as a Markdown table: one line per variant, one column per speed with the survival
     (the mean over seeds, and the range over them in brackets where there are several) and the
@@ -212,20 +229,7 @@ def table(rows: list[dict[str, Any]]) -> str:
                 parts.append(f"{len(known) / len(times):.0%}, {np.mean(known):.2f} / {max(known):.2f}"
                              if known else ("none" if times else ""))
             lines.append(f"| {label} | " + " | ".join(parts) + " |")
-    turning = [label for label in labels if any(r.get("turns") for r in rows if r["variant"] == label)]
-    if turning:
-        lines += ["", ("Turn success (issue 24; srbm/rl/eval_episodes.py): no fall, and 2 s after the turn the "
-                       "heading within 10° of the target and the speed within 0.25 m/s: succeeded / judged "
-                       "episodes (those that were asked for a turn)."), "",
-                  "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |",
-                  "| --- |" + " --- |" * len(speeds)]
-        for label in turning:
-            parts = []
-            for s in speeds:
-                found = [r["turns"] for r in cells.get((label, s), []) if r.get("turns")]
-                won, judged = sum(f["succeeded"] for f in found), sum(f["judged"] for f in found)
-                parts.append(f"{won}/{judged}" if found else "")
-            lines.append(f"| {label} | " + " | ".join(parts) + " |")
+    lines += _turn_table(rows, labels, speeds, cells)
     lines += ["", "Largest lateral offset of the CoM from the reference path at the end of a full episode (m).", "",
               "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |", "| --- |" + " --- |" * len(speeds)]
     for label in labels:
