@@ -23,7 +23,8 @@ Per speed it gives
   ``RECOVERY_WINDOW`` s, comes within ``RECOVERY_TOLERANCE`` of v_goal for the rest of the episode
   (0: it never left; None: it never came back), and their mean and largest;
 * where a turn was asked for (a ``turn`` or ``random_turns`` event, :mod:`srbm.env.turns`):
-  ``turns``, issue 24's turn success of each episode's first accepted turn: no fall, and
+  ``turns``, issue 24's turn success of each episode's first accepted turn: no fall (no termination
+  by any of the env's terms at any time, the low-reward one included: outcome ``terminated``), and
   ``TURN_JUDGE_AFTER`` s after the turn's end the pelvis heading within ``TURN_HEADING_TOL_DEG`` of
   the target and the CoM's speed along it (averaged over ``RECOVERY_WINDOW`` s) within
   ``TURN_SPEED_TOL`` of the command; an episode cut by its time limit before then is not judged,
@@ -62,8 +63,10 @@ def turn_outcome(log: list[dict], refused: int, time: np.ndarray, yaw: np.ndarra
     turn = log[0]
     judge = turn["end"] + TURN_JUDGE_AFTER
     t = time[:length]
+    if fell:                                   # strict: a termination at any time of the episode
+        return {"outcome": "terminated", "success": False, **turn}
     if length == 0 or t[-1] < judge:
-        return {"outcome": "fell" if fell else "not_judged", "success": False if fell else None, **turn}
+        return {"outcome": "not_judged", "success": None, **turn}
     k = int(np.searchsorted(t, judge))
     error = float(np.degrees((yaw[k] - turn["target_heading"] + np.pi) % (2 * np.pi) - np.pi))
     window = (t >= judge - 0.5 * RECOVERY_WINDOW) & (t <= judge + 0.5 * RECOVERY_WINDOW)
