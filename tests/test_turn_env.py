@@ -213,3 +213,18 @@ def test_turn_success_is_judged_2_s_after_the_turn_on_heading_and_speed():
     assert turn_outcome(log, 0, t, heading, vel, goal, 150, False)["success"] is None           # cut short
     assert turn_outcome([], 1, t, heading, vel, goal, 400, False)["outcome"] == "refused"
     assert turn_outcome([], 0, t, heading, vel, goal, 400, False) is None
+
+
+def test_a_speed_step_during_a_turn_waits_for_its_end_and_a_reset_clears_the_turn(running):
+    env = _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"time": 0.1, "angle": -90}},
+                         "step": {"func": "speed_step", "mode": "interval", "params": {"time": 0.5, "to": 1.0}}})
+    env.reset()
+    told = []
+    for _ in range(int(3.5 / env.policy_dt)):
+        env.step_arrays(np.zeros((1, 10)))
+        told.append((float(env._time[0]), float(env.commanded_speed[0])))
+    end = env.turn_log[0][0]["end"]
+    assert all(speed == 2.0 for t, speed in told if t < end)
+    assert told[-1][1] < 2.0 and env.speed_goal[0] == 1.0
+    env.reset()
+    assert not env._turning[0] and env.turn_log[0] == [] and env.reference_at()["heading"][0] == 0.0
