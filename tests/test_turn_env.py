@@ -1,9 +1,8 @@
 """Turn commands in the environment (issue 24, srbm/env/turns.py): the reference spliced running ->
 joined turn -> running in the new heading, the heading frame of the observation and the rewards.
 
-The turn libraries take minutes to build, so these tests read the built ones
-(outputs/libraries/run_speeds, joined_turn_speeds, joined_turn_right_speeds: `python -m srbm
-library=<name>`) with the running library they were joined to, and are skipped without them.
+The references: the session's running library and the joined turn libraries built on it at 1.5
+and 2.0 m/s (conftest.py, ``reference_library``, ``turn_libraries``).
 
 Tolerances: the splices are within 1e-5 (m, m/s, rad) of continuous, or within 1e-5 of the
 running reference's own jump at the same phase of its loop (its swing foot's stored point and its
@@ -13,7 +12,6 @@ loop closure in orientation, 4e-3 rad, jump there too).
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,18 +24,18 @@ from srbm.env import make_env
 from srbm.errors import ConfigError
 from srbm.library import Library
 
-LIBS = Path(__file__).resolve().parents[1] / "outputs" / "libraries"
-TURN_LIBS = {"90": str(LIBS / "joined_turn_speeds"), "-90": str(LIBS / "joined_turn_right_speeds")}
 TOL = 1e-5
-
-pytestmark = pytest.mark.skipif(not all((Path(p) / "index.json").is_file() for p in
-                                        [*TURN_LIBS.values(), str(LIBS / "run_speeds")]),
-                                reason="needs the built libraries run_speeds, joined_turn_speeds, joined_turn_right_speeds")
 
 
 @pytest.fixture(scope="module")
-def running():
-    return Library.load(LIBS / "run_speeds")
+def running(reference_library, turn_libraries):
+    """The running library, with the turn libraries joined to it (``_env`` reads them)."""
+    TURN_LIBS.clear()
+    TURN_LIBS.update(turn_libraries)
+    return Library.load(reference_library)
+
+
+TURN_LIBS: dict[str, str] = {}
 
 
 def _env(running, terms=None, speed=2.0, observation="paper_turn", num_envs=1):
@@ -160,8 +158,8 @@ def test_a_turn_angle_without_a_library_is_one_line(running):
     env = _env(running)
     with pytest.raises(ConfigError, match="turn angle 30 deg"):
         env.request_turn(0, 30.0)
-    env_slow = _env(running, speed=0.3)
-    assert env_slow.request_turn(0, 90.0) == "speed"         # below the turn library's 0.5 m/s: refused
+    env_slow = _env(running, speed=1.0)
+    assert env_slow.request_turn(0, 90.0) == "speed"         # below the turn libraries' 1.5 m/s: refused
 
 
 def test_a_second_random_turn_waits_for_the_first_to_end(running):
