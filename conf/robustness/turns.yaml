@@ -9,8 +9,7 @@ defaults:
   - /schema/robustness/robustness@_here_
   - _self_
 
-speeds: [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
-episodes: 10
+speeds: [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]   # 10 episodes each (the schema's)
 steps: 400
 scenarios:
   turn:
