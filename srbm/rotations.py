@@ -108,6 +108,15 @@ def planar(psi) -> np.ndarray:
     return yaw_matrix(psi)[..., :2, :2]
 
 
+def rotate_z(v, psi) -> np.ndarray:
+    """Vectors ``v`` (..., 3) turned by ``psi`` (rad, broadcast against ``v[..., 0]``) about the
+    world z axis."""
+    v = np.asarray(v, float)
+    c, s = np.cos(psi), np.sin(psi)
+    x, y = v[..., 0], v[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y, v[..., 2]], axis=-1)
+
+
 def from_rotvec(r) -> np.ndarray:
     """exp of rotation vectors (axis * angle, rad) as unit quaternions, exact and safe at zero."""
     r = np.asarray(r, float)

@@ -432,17 +432,27 @@ class JiminyRobot:
         self._v = [np.zeros(pm.nv) for _ in range(self.num)]
         # the foot orientations standing with the base level, heading +x; each foot point's height
         # above its lowest contact point there
-        q, v = pin.neutral(pm), np.zeros(pm.nv)
-        stand = self.nominal_qpos.copy()
-        stand[layout.pelvis_qpos_quat] = [1, 0, 0, 0]
-        self.map.to_jiminy(stand, np.zeros(model.nv), q, v)
-        data = self._pdata[0]
-        pin.framesForwardKinematics(pm, data, q)
+        _, _, data = self.standing_pose()
         self.foot_quat_nominal = np.array([self._quat(data.oMf[f].rotation) for f in self._foot_fid])
         self.rest_offset = np.array([data.oMf[f].act(self.foot_point)[2]
                                      - min(data.oMf[c].translation[2] for c, g in self._contact if g == k)
                                      for k, f in enumerate(self._foot_fid)])
         self._diverged_since = np.zeros(self.num, dtype=bool)
+
+    def standing_pose(self):
+        """Both models standing, base level, heading +x: MuJoCo's data (after mj_kinematics), and
+        the first Jiminy robot's Pinocchio model and data (frames placed)."""
+        pin = self._pin
+        data = mujoco.MjData(self.base)
+        data.qpos[:] = self.nominal_qpos
+        data.qpos[self.layout.pelvis_qpos_quat] = [1, 0, 0, 0]
+        mujoco.mj_kinematics(self.base, data)
+        pm = self.sims[0].robot.pinocchio_model
+        q, v = pin.neutral(pm), np.zeros(pm.nv)
+        self.map.to_jiminy(data.qpos, np.zeros(self.base.nv), q, v)
+        pdata = pin.Data(pm)
+        pin.framesForwardKinematics(pm, pdata, q)
+        return data, pm, pdata
 
     def _links(self, model, pm) -> dict[int, int]:
         """Our body id -> the Jiminy joint whose link it is: the base's free-flyer, and each mapped
@@ -662,22 +672,6 @@ def match_rotor_inertia(robot: JiminyRobot, model: mujoco.MjModel) -> None:
             motors[slot].set_options(opts)
 
 
-def _standing_in_both(robot: JiminyRobot, model: mujoco.MjModel):
-    """Both models standing, base level: MuJoCo's data after mj_kinematics, and Pinocchio's
-    model, data (frames placed) of the first Jiminy robot."""
-    pin = robot._pin
-    data = mujoco.MjData(model)
-    data.qpos[:] = robot.nominal_qpos
-    data.qpos[robot.layout.pelvis_qpos_quat] = [1, 0, 0, 0]
-    mujoco.mj_kinematics(model, data)
-    pm = robot.sims[0].robot.pinocchio_model
-    q, v = pin.neutral(pm), np.zeros(pm.nv)
-    robot.map.to_jiminy(data.qpos, np.zeros(model.nv), q, v)
-    pdata = pin.Data(pm)
-    pin.framesForwardKinematics(pm, pdata, q)
-    return data, pm, pdata
-
-
 @MUJOCO_MATCHES.register("masses")
 def match_masses(robot: JiminyRobot, model: mujoco.MjModel) -> None:
     """Each Jiminy link's mass, centre of mass and inertia set to the MuJoCo bodies it stands
@@ -686,7 +680,7 @@ def match_masses(robot: JiminyRobot, model: mujoco.MjModel) -> None:
     tarsus), lumped rigidly. The whole robot then weighs cassie.xml's 33.31 kg."""
     pin = robot._pin
     lay = robot.layout
-    data, pm, pdata = _standing_in_both(robot, model)
+    data, pm, pdata = robot.standing_pose()
     world = {}
     for b in lay.robot_bodies.tolist():
         owner = int(b)
@@ -716,7 +710,7 @@ def match_contact(robot: JiminyRobot, model: mujoco.MjModel) -> None:
     Jiminy's."""
     pin = robot._pin
     lay = robot.layout
-    data, pm, pdata = _standing_in_both(robot, model)
+    data, pm, pdata = robot.standing_pose()
     capsule = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
     points: dict[str, list[np.ndarray]] = {}
     for body, frame in zip(lay.foot_body, robot.cfg.foot_frames):

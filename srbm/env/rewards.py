@@ -70,10 +70,7 @@ def to_heading(state: StepState, v: np.ndarray) -> np.ndarray:
     reference's heading, :mod:`srbm.env.turns`): the world frame itself before any turn."""
     if state.heading is None or not np.any(state.heading):
         return v
-    psi = -np.asarray(state.heading, float).reshape((-1,) + (1,) * (v.ndim - 2))
-    c, s = np.cos(psi), np.sin(psi)
-    x, y = v[..., 0], v[..., 1]
-    return np.stack([c * x - s * y, s * x + c * y, v[..., 2]], axis=-1)
+    return quat.rotate_z(v, -np.asarray(state.heading, float).reshape((-1,) + (1,) * (v.ndim - 2)))
 
 
 # ---------------------------------------------------------------------- reference terms

@@ -79,17 +79,11 @@ def place(ref_out: dict[str, np.ndarray], yaw: np.ndarray, offset: np.ndarray) -
     (N, 3): positions and world vectors rotated, orientations pre-multiplied, body-frame
     quantities (``w``, ``angular_momentum``) as they are."""
     out = dict(ref_out)
-    c, s = np.cos(yaw), np.sin(yaw)
-
-    def rot(v, cc, ss):
-        x, y = v[..., 0], v[..., 1]
-        return np.stack([cc * x - ss * y, ss * x + cc * y, v[..., 2]], axis=-1)
-
-    out["p"] = rot(out["p"], c, s) + offset
-    out["v"] = rot(out["v"], c, s)
-    c2, s2 = c[:, None], s[:, None]
-    out["foot_pos"] = rot(out["foot_pos"], c2, s2) + offset[:, None, :]
-    out["foot_force"] = rot(out["foot_force"], c2, s2)
+    per_foot = np.asarray(yaw)[:, None]
+    out["p"] = quat.rotate_z(out["p"], yaw) + offset
+    out["v"] = quat.rotate_z(out["v"], yaw)
+    out["foot_pos"] = quat.rotate_z(out["foot_pos"], per_foot) + offset[:, None, :]
+    out["foot_force"] = quat.rotate_z(out["foot_force"], per_foot)
     out["q"] = quat.mul(quat.from_yaw(yaw), out["q"])
     return out
 
