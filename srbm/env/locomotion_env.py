@@ -136,12 +136,6 @@ def _per_motor(values, name: str, motors: int, robot: RobotModel) -> np.ndarray:
                       f"or {motors}, got {values.size}")
 
 
-def _placed(yaw: float, p) -> np.ndarray:
-    """(3,) the point ``p`` rotated by ``yaw`` about z."""
-    p = np.asarray(p, float)
-    return np.array([*rotate_xy(yaw, p[:2]), p[2]])
-
-
 class LocomotionEnv(EnvBase):
     """Batched running environment of the robot ``env.robot`` describes; see the module docstring."""
 
@@ -441,8 +435,8 @@ class LocomotionEnv(EnvBase):
         k = math.ceil(clock / period - phi - 1e-9)
         start_clock = (k + phi) * period                 # the lead foot's next touch-down
         start = start_clock - self._t0[i]
-        p_start = _placed(yaw, run.com_position(start_clock)) + off
-        turn_off = p_start - _placed(yaw, turn.traj.p[0])
+        p_start = quat.rotate_z(run.com_position(start_clock), yaw) + off
+        turn_off = p_start - quat.rotate_z(turn.traj.p[0], yaw)
         path = self._path[i].copy()
         seg_turn = Segment(ref=turn, start=start, t0=-start, yaw=yaw, offset=turn_off, phase0=phi,
                            cycles=len(turn.traj.modes) / len(run.traj.modes), angle=math.radians(angle),
@@ -451,8 +445,8 @@ class LocomotionEnv(EnvBase):
         end = start + turn.period
         new_yaw = yaw + math.radians(angle)
         clock_after = (1.0 + phi) * period
-        p_end = _placed(yaw, turn.traj.p[-1]) + turn_off
-        after_off = p_end - _placed(new_yaw, run.com_position(clock_after))
+        p_end = quat.rotate_z(turn.traj.p[-1], yaw) + turn_off
+        after_off = p_end - quat.rotate_z(run.com_position(clock_after), new_yaw)
         local = reference_path(run)
         after_path = np.array([*(rotate_xy(new_yaw, local[:2]) + after_off[:2]), new_yaw + local[2]])
         seg_after = Segment(ref=run, start=end, t0=clock_after - end, yaw=new_yaw, offset=after_off,
