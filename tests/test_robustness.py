@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, cassie_xml, run_cli
+from srbm.errors import ConfigError
 
 POLICY = REPO / "policies" / "run_reference.pt"
 
@@ -107,11 +108,35 @@ def test_recovery_time_is_when_the_averaged_speed_stays_within_the_tolerance():
     assert recovery_times(t, vx, goal, 60, after=2.0) is None                               # ended before it
 
 
+def test_a_scenario_with_its_own_speeds_runs_only_at_them(monkeypatch):
+    """``speeds`` in a scenario replaces robustness.speeds for it alone (a step down only from the top)."""
+    import srbm.rl.eval_episodes as eval_episodes
+    from srbm.rl import robustness
+
+    asked = []
+
+    def fake(models, factory, speed, episodes, steps, seed=0, recover_after=None):
+        asked.append((factory, speed, seed))
+        return {"survived_fraction": 1.0}
+
+    monkeypatch.setattr(eval_episodes, "evaluate_episodes", fake)
+    found = robustness.variants({"plain": {}, "down": {"speeds": [3.0], "terms": {
+        "speed_step": {"func": "speed_step", "mode": "interval", "params": {"time": 2.0, "to": 0.5}}}}})
+    assert [v["speeds"] for v in found] == [None, [3.0]] and found[1]["recover_after"] == 2.0
+    rows = robustness.run(None, lambda v, s: v["label"], found, [0.5, 1.0], 2, 100, [0, 1], progress=False)
+    assert [(r["variant"], r["speed"], r["seed"]) for r in rows] == [
+        ("plain", 0.5, 0), ("plain", 0.5, 1), ("plain", 1.0, 0), ("plain", 1.0, 1), ("down", 3.0, 0), ("down", 3.0, 1)]
+    assert [a[:2] for a in asked][-1] == ("down", 3.0)
+    with pytest.raises(ConfigError, match=r"robustness.scenarios.down.speeds is empty"):
+        robustness.variants({"down": {"speeds": []}})
+
+
 @pytest.mark.parametrize("override, message", [
     ("+robustness.scenarios.push.grid.push.forse=[1]", "forse"),
     ("+robustness.scenarios.push.grid.pusj={force: [1]}", "no term 'pusj'"),
     ("robustness.scenarios.push.terms.push.func=psh", "psh"),
     ("robustness.speeds=[]", "robustness.speeds is empty"),
+    ("+robustness.scenarios.long.speeds=[9.0]", "robustness.scenarios.long.speeds: 9.0 is outside"),
     ("robustness.scenarios.bumps.env.terrain.enabled=false", "add env.terrain.enabled=true"),
     ("+robustness.scenarios.long.env.episode_step=5", "episode_step"),
     ("robustness.scenarios.latency.grid.env.action_latency=[0.0013]", "env.action_latency=0.0013"),

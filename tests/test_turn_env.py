@@ -16,7 +16,7 @@ import copy
 import numpy as np
 import pytest
 import torch
-from conftest import cassie_xml
+from conftest import REPO, cassie_xml, run_cli
 from env_fixtures import compose as env_compose
 
 from srbm import rotations as quat
@@ -213,6 +213,30 @@ def test_turn_success_is_judged_2_s_after_the_turn_on_heading_and_speed():
     assert turn_outcome([], 0, t, heading, vel, goal, 400, False) is None
 
 
+def test_the_path_deviation_is_the_distance_to_the_reference_path_not_to_the_reference_in_time():
+    """An L-shaped reference path (1 m/s along x for 5 s, then along y); the CoM follows it 0.5 s
+    late (0.5 m behind in time, 0 off the path) but steps 0.12 m sideways at 2-2.5 s, and 0.3 m at
+    8 s, after the turn's judging time (5 s): the deviation over the turn is 0.12 m."""
+    from srbm.rl.eval_episodes import path_deviation, turn_outcome
+
+    t = np.arange(1, 401) * 0.025
+
+    def along(time):
+        return np.stack([np.minimum(time, 5.0), np.maximum(time - 5.0, 0.0)], axis=1)
+
+    ref = along(t)
+    com = along(np.maximum(t - 0.5, 0.0))
+    com[(t >= 2.0) & (t <= 2.5), 1] += 0.12
+    com[np.abs(t - 8.0) < 0.02, 0] += 0.3
+    log = [{"start": 1.0, "end": 3.0, "target_heading": np.pi / 2, "angle": 90.0}]
+    heading, vel, goal = np.zeros_like(t), np.zeros((400, 2)), np.ones_like(t)
+    got = turn_outcome(log, 0, t, heading, vel, goal, 400, False, com, ref)
+    assert got["path_deviation"] == pytest.approx(0.12, abs=1e-9)
+    assert path_deviation(com, ref) == pytest.approx(0.3, abs=1e-9)                  # the whole episode
+    assert path_deviation(np.array([[1.0, 1.0]]), np.array([[0.0, 0.0], [2.0, 0.0]])) == pytest.approx(1.0)
+    assert path_deviation(np.array([[3.0, 0.0]]), np.array([[0.0, 0.0], [2.0, 0.0]])) == pytest.approx(1.0)
+
+
 def test_a_speed_step_during_a_turn_waits_for_its_end_and_a_reset_clears_the_turn(running):
     env = _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"time": 0.1, "angle": -90}},
                          "step": {"func": "speed_step", "mode": "interval", "params": {"time": 0.5, "to": 1.0}}})
@@ -226,3 +250,44 @@ def test_a_speed_step_during_a_turn_waits_for_its_end_and_a_reset_clears_the_tur
     assert told[-1][1] < 2.0 and env.speed_goal[0] == 1.0
     env.reset()
     assert not env._turning[0] and env.turn_log[0] == [] and env.reference_at()["heading"][0] == 0.0
+
+
+def test_the_turn_table_on_the_command_line(reference_library, turn_libraries, tmp_path):
+    """``robustness=turns`` with run_reference.pt (which has not learnt turns) at 2 m/s, under the
+    lenient termination so that its turns are judged: each turn row judges its episodes, each
+    with the path's deviation, the straight-on runner's far over 0.3 m (the reference turned 90°
+    under it); the speed steps run only at their own speeds, with recovery times; the table has
+    the turn success with the deviation."""
+    import json
+
+    out = tmp_path / "turns"
+    # env.turns.libraries' default paths are relative to the working directory: the session's there
+    (tmp_path / "outputs" / "libraries").mkdir(parents=True)
+    for angle, name in (("90", "joined_turn_speeds"), ("-90", "joined_turn_right_speeds")):
+        (tmp_path / "outputs" / "libraries" / name).symlink_to(turn_libraries[angle])
+    proc = run_cli("task=robustness", "robustness=turns", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}",
+                   "robustness.speeds=[2.0]", "robustness.episodes=2", "robustness.steps=260",
+                   "robustness.scenarios.step_down.speeds=[2.0]",
+                   "robustness.scenarios.step_down.terms.speed_step.params.to=1.0",
+                   "robustness.scenarios.step_up.speeds=[1.5]", "robustness.scenarios.step_up.terms.speed_step.params.to=2.0",
+                   "termination=lenient", "robustness.record=false", "train.progress=false", f"robot.mjcf={cassie_xml()}",
+                   f"reference.dir={reference_library}", f"hydra.run.dir={out}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert [(r["variant"], r["speed"]) for r in rows] == [("turn angle=90", 2.0), ("turn angle=-90", 2.0),
+                                                          ("step_down", 2.0), ("step_up", 1.5)]
+    for r in rows[:2]:
+        turns = r["turns"]
+        assert turns["asked"] == 2 and sum(turns["outcomes"].values()) == 2
+        for verdict in turns["episodes"]:
+            assert verdict["path_deviation"] is not None and verdict["path_deviation"] >= 0.0
+            if verdict["outcome"] == "missed":
+                assert verdict["path_deviation"] > 0.3
+        if turns["judged"]:
+            assert turns["max_path_deviation"] == max(v["path_deviation"] for v in turns["episodes"]
+                                                      if v["success"] is not None)
+    for r in rows[2:]:
+        assert "turns" not in r or r["turns"] is None
+        assert r["recovery_times"] is not None and len(r["recovery_times"]) == round(r["survived_fraction"] * 2)
+    text = (out / "robustness.md").read_text()
+    assert "Turn success" in text and "| turn angle=-90 |" in text and "| step_up |" in text

@@ -28,7 +28,12 @@ Per speed it gives
   ``TURN_JUDGE_AFTER`` s after the turn's end the pelvis heading within ``TURN_HEADING_TOL_DEG`` of
   the target and the CoM's speed along it (averaged over ``RECOVERY_WINDOW`` s) within
   ``TURN_SPEED_TOL`` of the command; an episode cut by its time limit before then is not judged,
-  one whose turn was refused counts as ``refused``.
+  one whose turn was refused counts as ``refused``. Each verdict also gives ``path_deviation``,
+  the largest distance (m) of the CoM from the reference CoM's path over the turn and the judging
+  time after it (from the turn's start to its judging time or the episode's end): the distance of
+  each CoM point to the nearest point of the polyline the (spliced, world-placed) reference CoM
+  draws over the episode, so a robot that lags its reference along the path is not counted as
+  off it (:func:`path_deviation`).
 """
 
 from __future__ import annotations
@@ -53,16 +58,35 @@ TURN_HEADING_TOL_DEG = 10.0
 TURN_SPEED_TOL = 0.25        # m/s
 
 
+def path_deviation(points: np.ndarray, path: np.ndarray) -> float:
+    """The largest distance (m) of ``points`` (k, 2) to the polyline through ``path`` (m, 2)."""
+    points, path = np.asarray(points, float), np.asarray(path, float)
+    if len(points) == 0:
+        return 0.0
+    if len(path) == 1:
+        return float(np.linalg.norm(points - path[0], axis=1).max())
+    a, d = path[:-1], np.diff(path, axis=0)                               # segments a + s d, s in [0, 1]
+    rel = points[:, None, :] - a[None]                                    # (k, m-1, 2)
+    s = np.clip(np.einsum("kmi,mi->km", rel, d) / np.maximum(np.einsum("mi,mi->m", d, d), 1e-18), 0.0, 1.0)
+    return float(np.linalg.norm(rel - s[..., None] * d[None], axis=2).min(axis=1).max())
+
+
 def turn_outcome(log: list[dict], refused: int, time: np.ndarray, yaw: np.ndarray, vel: np.ndarray,
-                 goal: np.ndarray, length: int, fell: bool) -> dict[str, Any] | None:
+                 goal: np.ndarray, length: int, fell: bool, com_xy: np.ndarray | None = None,
+                 ref_xy: np.ndarray | None = None) -> dict[str, Any] | None:
     """One episode's turn verdict (module docstring) from its accepted turns ``log``
     (:attr:`LocomotionEnv.turn_log`), its refused count and its per-step time, pelvis yaw, CoM
-    planar velocity (steps, 2) and goal speed; None: no turn asked for."""
+    planar velocity (steps, 2) and goal speed, and where given its CoM's and reference CoM's planar
+    positions (steps, 2) for the path deviation; None: no turn asked for."""
     if not log:
         return {"outcome": "refused", "success": False} if refused else None
     turn = log[0]
     judge = turn["end"] + TURN_JUDGE_AFTER
     t = time[:length]
+    if com_xy is not None and ref_xy is not None and length:
+        over = (t >= turn["start"]) & (t <= judge)
+        turn = {**turn, "path_deviation": path_deviation(com_xy[:length][over], ref_xy[:length]) if over.any()
+                else None}
     if fell:                                   # strict: a termination at any time of the episode
         return {"outcome": "terminated", "success": False, **turn}
     if length == 0 or t[-1] < judge:
@@ -135,7 +159,7 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
         full = min(int(steps), int(base.episode_steps))
         sums = {k: np.zeros(n) for k in ("vx", "vx_goal", *ERROR_KEYS)}
         traces: dict[str, list[np.ndarray]] = {"time": [], "vx": [], "goal": [], "y_offset": [], "yaw": [],
-                                               "vxy": []}
+                                               "vxy": [], "com_xy": [], "ref_xy": []}
         turn_logs: list[list[dict]] = [[] for _ in range(n)]
         refused = np.zeros(n, int)
 
@@ -152,6 +176,8 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
             traces["y_offset"].append(np.abs(lateral_offset(state)))
             traces["yaw"].append(quat.yaw(state.pelvis_quat))
             traces["vxy"].append(state.com_vel[:, :2].copy())
+            traces["com_xy"].append(state.com[:, :2].copy())
+            traces["ref_xy"].append(np.asarray(state.ref["p"])[:, :2].copy())
             for i in np.flatnonzero(alive):          # the first episode's turns (a reset clears them)
                 turn_logs[i] = [dict(x) for x in getattr(base, "turn_log", [[]] * n)[i]]
                 refused[i] = int(base.turns.refused[i]) if hasattr(base, "turns") else 0
@@ -180,13 +206,16 @@ def evaluate_episodes(models, env_factory, speed: float, episodes: int, steps: i
     out["lateral_offset_end"] = ends
     out["max_lateral_offset_end"] = max(ends) if ends else None
     verdicts = [turn_outcome(turn_logs[i], int(refused[i]), trace["time"][i], trace["yaw"][i], trace["vxy"][i],
-                             trace["goal"][i], int(lengths[i]), reasons[i] != "time_limit") for i in range(n)]
+                             trace["goal"][i], int(lengths[i]), reasons[i] != "time_limit", trace["com_xy"][i],
+                             trace["ref_xy"][i]) for i in range(n)]
     asked = [v for v in verdicts if v is not None]
     if asked:
         judged = [v for v in asked if v["success"] is not None]
+        deviations = [v["path_deviation"] for v in judged if v.get("path_deviation") is not None]
         out["turns"] = {"asked": len(asked), "judged": len(judged),
                         "succeeded": sum(bool(v["success"]) for v in judged),
                         "success_fraction": (sum(bool(v["success"]) for v in judged) / len(judged)) if judged else None,
+                        "max_path_deviation": max(deviations) if deviations else None,
                         "outcomes": dict(Counter(v["outcome"] for v in asked)), "episodes": verdicts}
     if recover_after is not None:
         times = [recovery_times(trace["time"][i], trace["vx"][i], trace["goal"][i], int(lengths[i]),

@@ -5,8 +5,9 @@
 A scenario (``conf/robustness/default.yaml``) is event terms of :mod:`srbm.env.randomization`
 added to the run's ``randomization`` group (a term of the same name replaces the group's), a
 ``grid`` of their params, ``{term: {param: [values]}}`` (every combination is one variant), and
-optionally ``env`` (env settings of its own, e.g. ``{episode_steps: 1000}``) and ``steps`` (its
-episode length, else ``robustness.steps``). The grid's key ``env`` crosses env settings by their
+optionally ``env`` (env settings of its own, e.g. ``{episode_steps: 1000}``), ``steps`` (its
+episode length, else ``robustness.steps``) and ``speeds`` (the speeds it runs at, else
+``robustness.speeds``: e.g. a step down only from the top speed). The grid's key ``env`` crosses env settings by their
 dotted names instead, e.g. ``{env: {action_latency: [0.005, 0.01]}}``. Each variant x speed x seed runs ``episodes``
 randomized episodes (:func:`srbm.rl.eval_episodes.evaluate_episodes`: the training start states,
 the policy's deterministic action, every robot's first episode, cut at ``steps``; the seed draws
@@ -36,10 +37,15 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
     out = []
     for name, spec in dict(scenarios or {}).items():
         spec = dict(spec or {})
-        unknown = set(spec) - {"terms", "grid", "env", "steps"}
+        unknown = set(spec) - {"terms", "grid", "env", "steps", "speeds"}
         if unknown:
             raise ConfigError(f"robustness.scenarios.{name}: unknown key {sorted(unknown)[0]!r} "
-                              "(terms, grid, env, steps)")
+                              "(terms, grid, env, steps, speeds)")
+        own_speeds = spec.get("speeds")
+        if own_speeds is not None:
+            own_speeds = [float(x) for x in (own_speeds if isinstance(own_speeds, (list, tuple)) else [own_speeds])]
+            if not own_speeds:
+                raise ConfigError(f"robustness.scenarios.{name}.speeds is empty (leave it out for robustness.speeds)")
         terms = copy.deepcopy(dict(spec.get("terms") or {}))
         axes = []
         for term, params in dict(spec.get("grid") or {}).items():
@@ -63,7 +69,7 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
                 values[f"{term}.{param}"] = value
             label = name + "".join(f" {k.rsplit('.', 1)[1]}={_short(v)}" for k, v in values.items())
             out.append({"scenario": name, "label": label, "values": values, "terms": t, "env": env,
-                        "steps": spec.get("steps"), "recover_after": disturbance_time(t)})
+                        "steps": spec.get("steps"), "speeds": own_speeds, "recover_after": disturbance_time(t)})
     return out
 
 
@@ -128,14 +134,15 @@ ROW_KEYS = ("episodes", "steps", "survived_fraction", "mean_episode_length", "sp
 
 def run(models, make_factory, found: list[dict[str, Any]], speeds, episodes: int, steps: int, seeds,
         progress: bool = True) -> list[dict[str, Any]]:
-    """One row per variant x speed x seed; ``make_factory(variant, speed)`` gives the env factory."""
+    """One row per variant x speed (its own ``speeds`` where it has them) x seed;
+    ``make_factory(variant, speed)`` gives the env factory."""
     from tqdm import tqdm
 
     from srbm.rl.eval_episodes import evaluate_episodes
 
     rows = []
     seeds = [int(seeds)] if isinstance(seeds, int) else [int(s) for s in seeds]
-    cells = [(v, float(s), seed) for v in found for s in speeds for seed in seeds]
+    cells = [(v, float(s), seed) for v in found for s in (v.get("speeds") or speeds) for seed in seeds]
     for v, speed, seed in tqdm(cells, desc="robustness", unit="cell", disable=not progress):
         n_steps = int(v.get("steps") or steps)
         result = evaluate_episodes(models, make_factory(v, speed), speed, int(episodes), n_steps, seed=seed,
@@ -163,7 +170,8 @@ def _survival(cell: list[dict[str, Any]]) -> str:
 
 def record(models, make_factory, found: list[dict[str, Any]], speed: float, steps: int, seed: int,
            out_dir: Path) -> dict[str, str]:
-    """One episode of each variant at ``speed`` to ``out_dir/<variant>.rrd``
+    """One episode of each variant at ``speed`` (a variant with its own speeds: the nearest of them)
+    to ``out_dir/<variant>.rrd``
     (:func:`srbm.viz.robustness_recordings.record_scenario_rollout`); variant label -> file."""
     import re
 
@@ -172,9 +180,10 @@ def record(models, make_factory, found: list[dict[str, Any]], speed: float, step
 
     out = {}
     for v in found:
-        r = rollout(models, make_factory(v, speed), speed, int(v.get("steps") or steps), seed=seed)
+        at = min(v.get("speeds") or [speed], key=lambda s: abs(s - speed))
+        r = rollout(models, make_factory(v, at), at, int(v.get("steps") or steps), seed=seed)
         name = re.sub(r"[^A-Za-z0-9_.=-]+", "_", v["label"]).strip("_")
-        path = record_scenario_rollout(r, Path(out_dir) / f"{name}.rrd", title=f"{v['label']} at {speed:g} m/s")
+        path = record_scenario_rollout(r, Path(out_dir) / f"{name}.rrd", title=f"{v['label']} at {at:g} m/s")
         if path is not None:
             out[v["label"]] = str(path)
     return out
@@ -182,7 +191,11 @@ def record(models, make_factory, found: list[dict[str, Any]], speed: float, step
 
 def _turn_cell(cell: list[dict[str, Any]]) -> str:
     found = [r["turns"] for r in cell if r.get("turns")]
-    return f"{sum(f['succeeded'] for f in found)}/{sum(f['judged'] for f in found)}" if found else ""
+    if not found:
+        return ""
+    text = f"{sum(f['succeeded'] for f in found)}/{sum(f['judged'] for f in found)}"
+    deviations = [f["max_path_deviation"] for f in found if f.get("max_path_deviation") is not None]
+    return text + (f" ({max(deviations):.2f} m)" if deviations else "")
 
 
 def _turn_table(rows, labels, speeds, cells) -> list[str]:
@@ -191,7 +204,9 @@ def _turn_table(rows, labels, speeds, cells) -> list[str]:
     if not turning:
         return []
     head = ["", ("Turn success (issue 24; srbm/rl/eval_episodes.py): no fall, and 2 s after the turn the heading "
-                 "within 10° of the target and the speed within 0.25 m/s: succeeded / judged episodes."), "",
+                 "within 10° of the target and the speed within 0.25 m/s: succeeded / judged episodes, and in "
+                 "parentheses the CoM's largest distance from the reference path from the turn's start to its "
+                 "judging, over the judged episodes."), "",
             "| scenario | " + " | ".join(f"{s:g} m/s" for s in speeds) + " |", "| --- |" + " --- |" * len(speeds)]
     return head + [f"| {label} | " + " | ".join(_turn_cell(cells.get((label, s), [])) for s in speeds) + " |"
                    for label in turning]

@@ -42,9 +42,11 @@ def robustness_task(cfg: DictConfig, out_dir: Path) -> dict:
     robustness.check_variants(run.randomization, found, run.env)
     provider = rl_provider(cfg, run)
     lo, hi = provider.speed_range
-    bad = [s for s in speeds if not lo - 1e-9 <= s <= hi + 1e-9]
-    if bad:
-        raise ConfigError(f"robustness.speeds: {bad[0]} is outside the reference library's range [{lo}, {hi}] m/s")
+    for where, asked in [("robustness.speeds", speeds)] + [(f"robustness.scenarios.{v['scenario']}.speeds", v["speeds"])
+                                                           for v in found if v["speeds"]]:
+        bad = [s for s in asked if not lo - 1e-9 <= s <= hi + 1e-9]
+        if bad:
+            raise ConfigError(f"{where}: {bad[0]} is outside the reference library's range [{lo}, {hi}] m/s")
 
     from srbm.rl.collector import env_factory
     from srbm.rl.eval_episodes import episode_env_configs
