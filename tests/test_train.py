@@ -427,6 +427,21 @@ def test_init_from_widens_the_published_policy_onto_the_path_observation(tmp_pat
     assert summary["init_from"]["observation_added"] == ["path_lateral_offset", "path_heading_error"]
 
 
+@pytest.mark.training
+def test_the_turn_ablation_fine_tunes_without_any_turn_library(tmp_path):
+    """Issue 24's ablation of the turn reference: the published policy widened onto paper_turn,
+    the reference-free reward with the commanded-heading term, turns that only turn the heading
+    (env.turns.reference=heading) in the training command mix, and no turn library at all: one
+    iteration trains and logs the heading term."""
+    proc = run_cli(*_with(tiny(), train__init_from=str(REPO / "policies/run_reference.pt"), train__total_frames=1,
+                          env__pd__centre="reference_feedforward", hydra__run__dir=tmp_path / "ablation"),
+                   "env/observation=paper_turn", "randomization=turns", "reward=reference_free_heading",
+                   "env.turns.reference=heading", "env.turns.libraries={}", "env.turns.speed_range=[0.5,3.0]")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = read_csv(tmp_path / "ablation" / "metrics.csv")
+    assert len(rows) == 1 and 0.0 < float(rows[0]["reward_heading"]) <= 1.0
+
+
 def test_init_from_refuses_a_block_of_another_width_in_one_line(tmp_path):
     proc = run_cli(*_widening(tmp_path / "bad"), "env.observation.terms.commanded_speed.func=clock")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-3000:]

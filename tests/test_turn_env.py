@@ -38,10 +38,11 @@ def running(reference_library, turn_libraries):
 TURN_LIBS: dict[str, str] = {}
 
 
-def _env(running, terms=None, speed=2.0, observation="paper_turn", num_envs=1):
-    cfg = env_compose("reference", "none", [f"env/observation={observation}", "env.pd.centre=reference",
-                                            f"env.command.speed={speed}", "env.init.random_phase=false"])
-    cfg.env.turns.libraries = TURN_LIBS
+def _env(running, terms=None, speed=2.0, observation="paper_turn", num_envs=1, overrides=(), reward="reference"):
+    cfg = env_compose(reward, "none", [f"env/observation={observation}", "env.pd.centre=reference",
+                                       f"env.command.speed={speed}", "env.init.random_phase=false", *overrides])
+    if "env.turns.reference=heading" not in overrides:
+        cfg.env.turns.libraries = TURN_LIBS
     return make_env(cfg.env, cfg.reward, {"name": "turns", "terms": terms or {}}, running, mjcf=cassie_xml(),
                     num_envs=num_envs, seed=1)
 
@@ -291,3 +292,60 @@ def test_the_turn_table_on_the_command_line(reference_library, turn_libraries, t
         assert r["recovery_times"] is not None and len(r["recovery_times"]) == round(r["survived_fraction"] * 2)
     text = (out / "robustness.md").read_text()
     assert "Turn success" in text and "| turn angle=-90 |" in text and "| step_up |" in text
+
+
+@pytest.mark.parametrize("angle", [90.0, -90.0])
+def test_a_turn_without_the_turn_reference_turns_the_running_reference_at_once(running, angle):
+    """env.turns.reference=heading (issue 24's ablation), with no turn library anywhere: at the
+    lead foot's touch-down the running reference turns by the angle about its CoM (CoM, velocity
+    magnitude and phase continuous; heading, path and command at the new heading at once); the
+    turn's clock runs 0 -> 1 over env.turns.periods running periods, then the robot runs on."""
+    env = _env(running, overrides=("env.turns.reference=heading", "env.turns.periods=2",
+                                   "env.turns.libraries={}", "env.turns.speed_range=[0.5,3.0]"))
+    env.reset()
+    env.step_arrays(np.zeros((1, 10)))
+    assert env.request_turn(0, angle) is None and env.request_turn(0, angle) == "turning"
+    log = env.turn_log[0][-1]
+    run = env.references()[0]
+    phi = 0.0 if angle > 0 else 0.5
+    assert ((env._t0[0] + log["start"]) / run.period - phi + 0.5) % 1.0 == pytest.approx(0.5, abs=1e-6)
+    assert log["end"] - log["start"] == pytest.approx(2 * run.period, rel=1e-9)
+    a, b = env.reference_at(np.array([log["start"] - 1e-7])), env.reference_at(np.array([log["start"] + 1e-7]))
+    assert np.abs(a["p"] - b["p"]).max() < TOL and abs((float(b["phase"][0] - a["phase"][0]) + 0.5) % 1.0 - 0.5) < TOL
+    assert np.linalg.norm(b["v"][0]) == pytest.approx(np.linalg.norm(a["v"][0]), abs=TOL)
+    turned = np.radians(angle)
+    assert float(a["heading"][0]) == 0.0 and float(b["heading"][0]) == pytest.approx(turned, abs=1e-12)
+    np.testing.assert_allclose(quat.rotate_z(a["v"], turned), b["v"], atol=TOL)     # the velocity turned
+    mid = env.reference_at(np.array([log["start"] + run.period]))
+    assert float(mid["turn_progress"][0]) == pytest.approx(0.5, abs=1e-9)
+    assert env._target_heading[0] == pytest.approx(turned)
+    while env._time[0] < log["end"] + 0.1:
+        env.step_arrays(np.zeros((1, 10)))
+    ref, state = env.reference_at(), env.last_state
+    assert not env._turning[0] and float(ref["turn_progress"][0]) == 0.0
+    assert float(ref["heading"][0]) == pytest.approx(turned) and state.path[0, 2] == pytest.approx(turned, abs=1e-3)
+    slow = _env(running, speed=0.5, overrides=("env.turns.reference=heading", "env.turns.libraries={}",
+                                                "env.turns.speed_range=[1.0,3.0]"))
+    slow.reset()
+    assert slow.request_turn(0, angle) == "speed"
+
+
+def test_the_commanded_heading_reward_and_a_bad_turn_reference(running):
+    from types import SimpleNamespace
+
+    from srbm.env.rewards import commanded_heading
+
+    yaw = np.array([0.0, 0.5, np.pi - 0.1])
+    state = SimpleNamespace(pelvis_quat=quat.from_yaw(yaw), heading=np.zeros(3),
+                            target_heading=np.array([0.0, 0.0, -np.pi + 0.1]))
+    np.testing.assert_allclose(commanded_heading(state, scale=2.0), np.exp(-2.0 * np.array([0.0, 0.5, 0.2])))
+    with pytest.raises(ConfigError, match=r"^env.turns.reference='spliced': one of joined, heading$"):
+        _env(running, overrides=("env.turns.reference=spliced",))
+    env = _env(running, reward="reference_free_heading", overrides=("env.turns.reference=heading",))
+    assert "heading" in env.rewards.compute(env.last_state or _first_state(env))[2]
+
+
+def _first_state(env):
+    env.reset()
+    env.step_arrays(np.zeros((1, 10)))
+    return env.last_state

@@ -77,7 +77,7 @@ from srbm.env.path import reference_path
 from srbm.env.randomization import RandomizationManager
 from srbm.env.start_states import START_STATES, reference_has_fullbody
 from srbm.env.terrain import Terrain
-from srbm.env.turns import Segment, TurnCommands, TurnLibraries, lead_phase, place, rotate_xy
+from srbm.env.turns import TURN_REFERENCES, Segment, TurnCommands, TurnLibraries, lead_mode, lead_phase, place, rotate_xy
 from srbm.env.rewards import RewardManager
 from srbm.env.robot import RobotLayout, build_model, foot_site_point
 from srbm.env.schema import EnvConfig
@@ -198,6 +198,14 @@ class LocomotionEnv(EnvBase):
         self.randomization = RandomizationManager(randomization_cfg, self.robot, registry=self.event_terms)
         self._has_interval_events = self.randomization.has("interval")
         self.turn_libraries = TurnLibraries(cfg.turns.libraries)
+        self._turns_cfg = cfg.turns
+        if cfg.turns.reference not in TURN_REFERENCES:
+            raise ConfigError(f"env.turns.reference={cfg.turns.reference!r}: one of {', '.join(TURN_REFERENCES)}")
+        if not float(cfg.turns.periods) > 0:
+            raise ConfigError(f"env.turns.periods={cfg.turns.periods}: a turn lasts a positive number of running periods")
+        if cfg.turns.speed_range is not None and (len(cfg.turns.speed_range) != 2
+                                                  or float(cfg.turns.speed_range[0]) > float(cfg.turns.speed_range[1])):
+            raise ConfigError(f"env.turns.speed_range={list(cfg.turns.speed_range)}: [low, high] m/s")
         self._check_turn_angles()
         self.episode_steps = int(cfg.episode_steps)
         self.clock_smoothing = float(cfg.clock_smoothing)
@@ -363,12 +371,16 @@ class LocomotionEnv(EnvBase):
         out["segment_phase"] = raw
         turning = np.array([s is not None and s.angle != 0.0 for s in segs])
         heading = yaw.copy()
+        progress = np.where(turning, raw, 0.0)
         if turning.any():
             out["phase"] = np.where(turning, np.mod(phase0 + cycles * raw, 1.0), raw)
             for i in np.flatnonzero(turning):
+                if segs[i].heading_only:        # running turned at once: the heading is its placement's
+                    progress[i] = min(max((times[i] - segs[i].start) / segs[i].duration, 0.0), 1.0)
+                    continue
                 d = float(quat.yaw(out["q"][i])) - yaw[i] - segs[i].yaw0_local
                 heading[i] = yaw[i] + (d + np.pi) % (2 * np.pi) - np.pi
-        out["turn_progress"] = np.where(turning, raw, 0.0)
+        out["turn_progress"] = progress
         out["heading"] = heading
         self._active_segments = segs
         return out
@@ -410,6 +422,8 @@ class LocomotionEnv(EnvBase):
         """Every turn event's angles have a library (env.turns.libraries): a ConfigError otherwise."""
         from srbm.env.turns import command_mix, random_turns, turn
 
+        if self._turns_cfg.reference == "heading":      # no turn library: every angle goes
+            return
         for term in self.randomization.terms:
             if term.func is turn:
                 self.turn_libraries.check(float(term.params.get("angle", 90.0)))
@@ -420,6 +434,8 @@ class LocomotionEnv(EnvBase):
     def request_turn(self, i: int, angle: float) -> str | None:
         """Schedule robot ``i``'s turn by ``angle`` degrees (:mod:`srbm.env.turns`): None when
         accepted, else why not (``"turning"``, ``"speed"``); an angle without a library is a ConfigError."""
+        if self._turns_cfg.reference == "heading":
+            return self._request_heading_turn(i, angle)
         libs = self.turn_libraries
         libs.check(angle)
         if self._turning[i]:
@@ -429,13 +445,9 @@ class LocomotionEnv(EnvBase):
         if not lo - 1e-9 <= speed <= hi + 1e-9:
             return "speed"
         turn = libs.reference(angle, min(max(speed, lo), hi))
-        run, yaw, off = self._refs[i], float(self._ref_yaw[i]), self._ref_offset[i].copy()
-        period, phi = run.period, lead_phase(run, turn.traj)
-        clock = self._t0[i] + self._time[i]
-        k = math.ceil(clock / period - phi - 1e-9)
-        start_clock = (k + phi) * period                 # the lead foot's next touch-down
-        start = start_clock - self._t0[i]
-        p_start = quat.rotate_z(run.com_position(start_clock), yaw) + off
+        run, yaw = self._refs[i], float(self._ref_yaw[i])
+        phi = lead_phase(run, turn.traj)
+        start, p_start = self._next_touch_down(i, phi)
         turn_off = p_start - quat.rotate_z(turn.traj.p[0], yaw)
         path = self._path[i].copy()
         seg_turn = Segment(ref=turn, start=start, t0=-start, yaw=yaw, offset=turn_off, phase0=phi,
@@ -444,18 +456,60 @@ class LocomotionEnv(EnvBase):
                            path_heading0=float(path[2]))
         end = start + turn.period
         new_yaw = yaw + math.radians(angle)
-        clock_after = (1.0 + phi) * period
+        clock_after = (1.0 + phi) * run.period
         p_end = quat.rotate_z(turn.traj.p[-1], yaw) + turn_off
         after_off = p_end - quat.rotate_z(run.com_position(clock_after), new_yaw)
-        local = reference_path(run)
-        after_path = np.array([*(rotate_xy(new_yaw, local[:2]) + after_off[:2]), new_yaw + local[2]])
+        after_path = self._running_path(run, new_yaw, after_off)
         seg_after = Segment(ref=run, start=end, t0=clock_after - end, yaw=new_yaw, offset=after_off,
                             path=after_path)
-        self._pending[i] = [seg_turn, seg_after]
+        self._schedule_turn(i, [seg_turn, seg_after], angle, speed)
+        return None
+
+    def _next_touch_down(self, i: int, phi: float) -> tuple[float, np.ndarray]:
+        """The episode time of robot ``i``'s next running phase ``phi`` (its lead foot's
+        touch-down) and its reference CoM there, in the world."""
+        run, yaw = self._refs[i], float(self._ref_yaw[i])
+        clock = self._t0[i] + self._time[i]
+        start_clock = (math.ceil(clock / run.period - phi - 1e-9) + phi) * run.period
+        return start_clock - self._t0[i], quat.rotate_z(run.com_position(start_clock), yaw) + self._ref_offset[i]
+
+    @staticmethod
+    def _running_path(run, yaw: float, offset: np.ndarray) -> np.ndarray:
+        """The path (x0, y0, heading) of running reference ``run`` placed by ``yaw`` and ``offset``."""
+        local = reference_path(run)
+        return np.array([*(rotate_xy(yaw, local[:2]) + offset[:2]), yaw + local[2]])
+
+    def _schedule_turn(self, i: int, segments: list[Segment], angle: float, speed: float) -> None:
+        """Robot ``i`` turns through ``segments`` (the turn's, then running's after it, whose path
+        heading is the new command), logged in :attr:`turn_log`."""
+        start, end, target = segments[0].start, segments[1].start, float(segments[1].path[2])
+        self._pending[i] = segments
         self._turning[i] = True
-        self._target_heading[i] = after_path[2]
+        self._target_heading[i] = target
         self.turn_log[i].append({"requested": float(self._time[i]), "start": float(start), "end": float(end),
-                                 "angle": float(angle), "speed": speed, "target_heading": float(after_path[2])})
+                                 "angle": float(angle), "speed": speed, "target_heading": target})
+
+    def _request_heading_turn(self, i: int, angle: float) -> str | None:
+        """:meth:`request_turn` without a turn reference (``env.turns.reference=heading``,
+        :mod:`srbm.env.turns`): at the lead foot's next touch-down the running reference, its
+        heading frame and its path turn by ``angle`` about its CoM there."""
+        if self._turning[i]:
+            return "turning"
+        speed, limits = float(self._speed[i]), self._turns_cfg.speed_range
+        if limits is not None and not float(limits[0]) - 1e-9 <= speed <= float(limits[1]) + 1e-9:
+            return "speed"
+        run, yaw = self._refs[i], float(self._ref_yaw[i])
+        start, p_start = self._next_touch_down(i, lead_phase(run, first=lead_mode(angle)))
+        new_yaw = yaw + math.radians(angle)
+        start_clock = self._t0[i] + start
+        new_off = p_start - quat.rotate_z(run.com_position(start_clock), new_yaw)
+        new_path = self._running_path(run, new_yaw, new_off)
+        duration = float(self._turns_cfg.periods) * run.period
+        seg_turn = Segment(ref=run, start=start, t0=float(self._t0[i]), yaw=new_yaw, offset=new_off,
+                           angle=math.radians(angle), path=new_path, heading_only=True, duration=duration)
+        seg_after = Segment(ref=run, start=start + duration, t0=float(self._t0[i]), yaw=new_yaw, offset=new_off,
+                            path=new_path)
+        self._schedule_turn(i, [seg_turn, seg_after], angle, speed)
         return None
 
     def _promote_segments(self) -> None:
@@ -477,7 +531,7 @@ class LocomotionEnv(EnvBase):
         its CoM (continuous at both ends: srbm.env.turns)."""
         path = self._path.copy()
         for i, seg in enumerate(self._active_segments):
-            if seg is not None and seg.angle != 0.0:
+            if seg is not None and seg.angle != 0.0 and not seg.heading_only:
                 d = float(ref["heading"][i] - seg.yaw)
                 path[i, :2] = ref["p"][i, :2] + rotate_xy(d, seg.path_rel)
                 path[i, 2] = seg.path_heading0 + d

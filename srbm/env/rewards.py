@@ -40,6 +40,8 @@ Reference-free terms (periodic reward composition, Siekmann et al. 2021), on the
 * ``velocity_command``       exp(-scale |v_a - v_a^cmd|), v^cmd = (speed, 0, 0), heading frame
 * ``upright``                exp(-scale d(q_pelvis, heading)): level, facing the heading frame's x
 * ``action_rate``            exp(-scale ||a - a_prev||)
+* ``commanded_heading``      exp(-scale |yaw_pelvis - heading^cmd|), the commanded heading (the
+  target of the last requested turn, :mod:`srbm.env.turns`): issue 24's reference-free turn term
 """
 
 from __future__ import annotations
@@ -223,6 +225,15 @@ def velocity_command(state: StepState, axis: str = "x", scale: float = 1.0) -> n
 def upright(state: StepState, scale: float = 1.0) -> np.ndarray:
     heading = np.zeros(state.pelvis_quat.shape[0]) if state.heading is None else np.asarray(state.heading, float)
     return np.exp(-scale * quat.angle(state.pelvis_quat, quat.from_yaw(heading)))
+
+
+@REWARD_TERMS.register("commanded_heading")
+def commanded_heading(state: StepState, scale: float = 1.0) -> np.ndarray:
+    n = state.pelvis_quat.shape[0]
+    target = (np.zeros(n) if state.heading is None else np.asarray(state.heading, float)) \
+        if state.target_heading is None else np.asarray(state.target_heading, float)
+    error = (quat.yaw(state.pelvis_quat) - target + np.pi) % (2 * np.pi) - np.pi
+    return np.exp(-scale * np.abs(error))
 
 
 @REWARD_TERMS.register("action_rate")

@@ -104,6 +104,12 @@ class TurnsConfig:
 
     libraries: dict[str, str] = field(default_factory=lambda: {
         "90": "outputs/libraries/joined_turn_speeds", "-90": "outputs/libraries/joined_turn_right_speeds"})
+    # what a turn does to the reference (srbm/env/turns.py, TURN_REFERENCES): joined (the joined-turn
+    # library's turn spliced in) or heading (issue 24's ablation: no turn reference; the running
+    # reference and its heading frame turn by the angle at once at the turn's start)
+    reference: str = "joined"
+    periods: float = 3.0                          # heading: running periods a turn lasts (the joined turns' 6 steps)
+    speed_range: Optional[list[float]] = None     # heading: speeds a turn is accepted at (null: every speed)
 
 
 @dataclass

@@ -31,6 +31,14 @@ is outside the turn library's range, or that is already turning (from the reques
 the turn), has the request **refused** (counted in :attr:`TurnCommands.refused`); speed commands
 are **frozen** while a robot turns (a speed request then is kept and followed after the turn).
 
+**Without the turn reference** (``env.turns.reference=heading``, issue 24's ablation): no turn
+library is read. At the lead foot's next touch-down the running reference itself is turned by the
+angle about its CoM there (same phase, same speed, CoM continuous), and with it the heading frame
+and the path: the command, and every heading-frame reward, jump to the new heading at once, so a
+reward knows only the commanded heading. The robot counts as turning (speed commands wait, the
+turn's clock runs 0 -> 1) for ``env.turns.periods`` running periods from there, the joined
+turns' length; ``env.turns.speed_range`` limits the speeds a turn is accepted at.
+
 Each robot carries a *heading frame*, the yaw ``heading`` of its reference's placement: 0 until
 its first turn, swept with the turn reference's own yaw during a turn, the old heading + angle
 after. The reference path (:mod:`srbm.env.path`) follows it, the command is the *target heading*
@@ -72,6 +80,8 @@ class Segment:
     path: np.ndarray | None = None          # running: the path it travels (x0, y0, heading)
     path_rel: np.ndarray | None = None      # turn: the path's origin minus the CoM at its start (xy)
     path_heading0: float = 0.0              # turn: the path's heading at its start
+    heading_only: bool = False              # a turn without a turn reference (env.turns.reference=heading)
+    duration: float = 0.0                   # heading-only turn: how long it counts as a turn (s)
 
 
 def place(ref_out: dict[str, np.ndarray], yaw: np.ndarray, offset: np.ndarray) -> dict[str, np.ndarray]:
@@ -92,9 +102,18 @@ def rotate_xy(yaw: float, xy) -> np.ndarray:
     return quat.planar(float(yaw)) @ np.asarray(xy, float)[:2]
 
 
-def lead_phase(run_ref, turn_traj) -> float:
-    """The running phase at which a turn starts: the touch-down of its first stance's foot."""
-    first = str(turn_traj.modes[0])
+TURN_REFERENCES = ("joined", "heading")       # env.turns.reference
+
+
+def lead_mode(angle: float) -> str:
+    """The mode a turn by ``angle`` degrees starts in: the stance on the inner foot (left for +)."""
+    return "stance_left" if angle > 0 else "stance_right"
+
+
+def lead_phase(run_ref, turn_traj=None, first: str | None = None) -> float:
+    """The running phase at which a turn starts: the touch-down of the foot of the turn's first
+    stance (``turn_traj``'s first mode, or the mode ``first``)."""
+    first = str(turn_traj.modes[0]) if first is None else first
     traj = run_ref.traj
     for k, sl in enumerate(traj.mode_slices()):
         if str(traj.modes[k]) == first:
