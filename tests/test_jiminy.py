@@ -154,6 +154,33 @@ def test_the_env_on_jiminy_passes_torchrl_checks_and_steps(library):
     assert (env.episode_time > 0.1).all()
 
 
+def test_a_turn_command_runs_on_jiminy_as_on_mujoco(library, turn_libraries):
+    """The turn events are the env's (srbm/env/turns.py), so Jiminy takes them: a +90° turn asked
+    for 0.1 s in at 2 m/s is scheduled at the same times in both engines, and the turn observation
+    reads the new commanded heading; training's command mix builds on Jiminy too."""
+    fixed = [x for x in FIXED if not x.startswith("env.command.speed")]
+    logs = {}
+    for sim in ("paper", "jiminy"):
+        cfg = env_compose("reference", "none", [f"env/sim={sim}", *fixed, "env.command.speed=2.0",
+                                                "env/observation=paper_turn"])
+        cfg.env.turns.libraries = turn_libraries
+        rand = {"name": "turn", "terms": {"turn": {"func": "turn", "mode": "interval",
+                                                   "params": {"time": 0.1, "angle": 90}}}}
+        env = make_env(cfg.env, cfg.reward, rand, library, mjcf=cassie_xml(), num_envs=1, seed=0)
+        env.reset()
+        for _ in range(8):
+            out = env.step_arrays(np.zeros((1, 10)))
+        logs[sim] = env.turn_log[0]
+        assert len(logs[sim]) == 1 and logs[sim][0]["target_heading"] == pytest.approx(np.pi / 2)
+        sin, cos = out["observation"][0, -3:-1]             # heading_command: the target minus the pelvis yaw
+        yaw = float(rotations.yaw(env.last_state.pelvis_quat)[0])
+        assert sin == pytest.approx(np.sin(np.pi / 2 - yaw), abs=1e-5) and cos == pytest.approx(np.cos(np.pi / 2 - yaw), abs=1e-5)
+    assert logs["jiminy"] == logs["paper"]
+    cfg = env_compose("reference", "turns", ["env/sim=jiminy", *FIXED, "env/observation=paper_turn"])
+    cfg.env.turns.libraries = turn_libraries
+    make_env(cfg.env, cfg.reward, cfg.randomization, library, mjcf=cassie_xml(), num_envs=1, seed=0)
+
+
 def test_events_that_edit_a_mujoco_model_are_refused(library):
     _jiminy()
     with pytest.raises(ConfigError, match=r"terrain \(terrain\)"):

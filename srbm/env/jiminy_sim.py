@@ -30,7 +30,8 @@ Its ``xfrc_applied`` on the base body is the push the events ask for, applied in
 base's centre of mass.
 
 Randomization (``JIMINY_EVENT_TERMS``): ``policy_rate``, ``push``, ``random_pushes``,
-``speed_step`` and ``speed_changes`` act as on MuJoCo; ``ground_friction`` sets Jiminy's contact
+``speed_step``, ``speed_changes`` and the turn commands (``turn``, ``random_turns``,
+``command_mix``, :mod:`srbm.env.turns`) act as on MuJoCo; ``ground_friction`` sets Jiminy's contact
 friction; ``body_mass`` scales the mass (and inertia) of the Jiminy link of each of our bodies
 that has one (bodies Jiminy lacks draw their factor and leave it unused, so the draws match
 MuJoCo's); ``joint_damping`` scales Jiminy's damping of each mapped joint (motors 1 N m s/rad,
@@ -71,7 +72,8 @@ from srbm.registry import Registry
 
 JIMINY_EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term (jiminy backend)")
 # events that touch no MuJoCo model (the step length, the mirror's xfrc_applied, the commands)
-SHARED_EVENTS = ("policy_rate", "push", "random_pushes", "speed_step", "speed_changes")
+SHARED_EVENTS = ("policy_rate", "push", "random_pushes", "speed_step", "speed_changes",
+                 "turn", "random_turns", "command_mix")        # the env's own: nothing edits a model
 
 
 def jiminy_modules():
