@@ -398,3 +398,25 @@ def check_train(train) -> None:
     if tree["model"]["min_std"] > tree["model"]["std"]:
         raise ConfigError(f"train.model.min_std={tree['model']['min_std']!r} is above train.model.std="
                           f"{tree['model']['std']!r}: the std would never be the one asked for")
+
+
+def check_event_scenario(label: str, randomization: Mapping, env: Mapping | None, own_env: Mapping | None) -> None:
+    """A randomization group with added event terms (a robustness scenario, an evaluation's
+    command schedule) builds (known funcs, params that fit their signatures) and fits the env
+    settings (``env``, under ``own_env``): a ConfigError of one line, ``label: why``, otherwise."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from srbm.env.randomization import RandomizationManager
+    from srbm.env.schema import EnvConfig
+    from srbm.robot_model import env_robot_model
+
+    try:
+        check_randomization(randomization)
+        RandomizationManager(randomization, env_robot_model((env or {}).get("robot"), (env or {}).get("name")))
+        OmegaConf.merge(OmegaConf.structured(EnvConfig), dict(own_env or {}))
+        check_env_events(OmegaConf.to_container(OmegaConf.merge(dict(env or {}), dict(own_env or {}))), randomization)
+    except (TypeError, KeyError, ValueError, OmegaConfBaseException) as exc:
+        message = str(exc).splitlines()[0] if isinstance(exc, OmegaConfBaseException) else (
+            exc.args[0] if exc.args else str(exc))
+        raise ConfigError(f"{label}: {message}") from None

@@ -349,3 +349,43 @@ def _first_state(env):
     env.reset()
     env.step_arrays(np.zeros((1, 10)))
     return env.last_state
+
+
+def test_eval_follows_a_command_schedule(reference_library, tmp_path):
+    """``task=eval ... train.eval.commands=[...]``: a turn (without a turn reference, so no library
+    is needed) and a speed step at their times, in the episodes and in the recorded rollout; the
+    summary holds the turn verdicts and the settling after the first command, and the table says
+    them. A bad command is one line."""
+    import json
+
+    out = tmp_path / "eval"
+    proc = run_cli("task=eval", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}", "speed=1.5",
+                   "train.eval.commands=[{at: 0.5, turn: 90}, {at: 3.5, speed: 1.0}]", "env.turns.reference=heading",
+                   "env.turns.libraries={}", "env.turns.periods=2", "train.eval.episodes=2", "train.eval.steps=200",
+                   "termination=lenient", "train.progress=false", f"robot.mjcf={cassie_xml()}",
+                   f"reference.dir={reference_library}", f"hydra.run.dir={out}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    result = json.loads((out / "summary.json").read_text())["results"][0]
+    assert result["turns"]["asked"] == 2 and sum(result["turns"]["outcomes"].values()) == 2
+    assert all(v["angle"] == 90.0 and 0.5 <= v["start"] < 0.5 + 1.0 for v in result["turns"]["episodes"])
+    assert result["recovery_times"] is not None       # timed from the first command, 0.5 s
+    assert "m/s turns:" in proc.stdout and "after the first command" in proc.stdout
+    assert (out / "speed_1.50.rrd").stat().st_size > 10_000
+    bad = run_cli("task=eval", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}", "speed=1.5",
+                  "train.eval.commands=[{at: 0.5, trun: 90}]", f"reference.dir={reference_library}",
+                  f"hydra.run.dir={tmp_path / 'bad'}")
+    lines = [ln for ln in bad.stderr.strip().splitlines() if ln.strip()]
+    assert bad.returncode == 2 and len(lines) == 1 and "train.eval.commands[0]: unknown key 'trun'" in lines[0], lines
+
+
+def test_a_command_schedule_compiles_to_interval_events_and_refuses_bad_commands():
+    from srbm.env.schedule import schedule_terms
+
+    assert schedule_terms([{"at": 1, "turn": -90}, {"at": 4.5, "speed": 1.0}]) == {
+        "command_0": {"func": "turn", "mode": "interval", "params": {"time": 1.0, "angle": -90.0}},
+        "command_1": {"func": "speed_step", "mode": "interval", "params": {"time": 4.5, "to": 1.0}}}
+    for bad, message in [([{"turn": 90}], "give `at`"), ([{"at": 1, "turn": 90, "speed": 1}], "one of turn, speed"),
+                         ([{"at": -1, "speed": 1}], "before the episode"), ([{"at": "x", "speed": 1}], "are numbers"),
+                         ([3], "a command is a mapping")]:
+        with pytest.raises(ConfigError, match=message):
+            schedule_terms(bad)

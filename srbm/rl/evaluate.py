@@ -38,6 +38,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from srbm import rotations as quat
 from srbm.env.rollout import run_episode
+from srbm.env.schedule import disturbance_time, schedule_terms, with_schedule
 from srbm.rl.models import Models
 
 FRAME_KEYS = ("t", "com", "com_vel", "pelvis_pos", "pelvis_quat", "angmom_body", "foot_pos", "foot_force",
@@ -141,12 +142,13 @@ def tracking_errors(r: dict[str, Any]) -> dict[str, float]:
 
 def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | None, side_offset: float,
              record: bool, seed: int = 0, tag: str = "", episodes: int = 0,
-             make_episode_factory=None) -> list[dict[str, Any]]:
+             make_episode_factory=None, recover_after: float | None = None) -> list[dict[str, Any]]:
     """Roll out at each speed; errors per speed, and a recording per speed under ``out_dir``.
     ``make_factory(speed)`` gives the env factory for that speed. With ``episodes`` > 0 and
     ``make_episode_factory(speed)``, each speed's result is that many randomized episodes'
     statistics (:func:`srbm.rl.eval_episodes.evaluate_episodes`) with the recorded rollout's
-    :func:`tracking_errors` under ``"rollout"``; else it is the rollout's errors."""
+    :func:`tracking_errors` under ``"rollout"`` (with ``recover_after``, a command's time: the
+    recovery times too); else it is the rollout's errors."""
     from srbm.rl.eval_episodes import evaluate_episodes
     from srbm.viz.rollout_recordings import record_eval_rollout
 
@@ -160,7 +162,7 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
                                                           title=f"eval {tag}{float(speed):.2f} m/s"))
         if int(episodes) > 0 and make_episode_factory is not None:
             result = evaluate_episodes(models, make_episode_factory(float(speed)), float(speed), int(episodes),
-                                       steps, seed=seed)
+                                       steps, seed=seed, recover_after=recover_after)
             result["recording"] = errors.pop("recording", None)
             result["rollout"] = errors
             errors = result
@@ -221,6 +223,14 @@ def policy_env_config(env_cfg, state: dict[str, Any]):
     return env
 
 
+def check_schedule(schedule: dict[str, Any], run, env_cfg) -> None:
+    """The schedule's terms build on the run's env: one line each."""
+    if schedule:
+        from srbm.checks import check_event_scenario
+
+        check_event_scenario("train.eval.commands", with_schedule(run.randomization, schedule), env_cfg, {})
+
+
 def evaluate_checkpoint(run, checkpoint: str | Path, speeds: list[float], out_dir: Path, provider) -> dict[str, Any]:
     """The checkpoint's policy at each of ``speeds`` (:func:`evaluate`, recordings under
     ``out_dir``); the networks and the reward come from the checkpoint, the environment from
@@ -241,15 +251,17 @@ def evaluate_checkpoint(run, checkpoint: str | Path, speeds: list[float], out_di
         raise ConfigError(f"speed {bad[0]} is outside the reference library's range [{lo}, {hi}] m/s")
     model_cfg, reward_cfg = state["model_config"], state["reward"]
     env_base = policy_env_config(run.env, state)
+    schedule = schedule_terms(list(ecfg.commands or []))       # kept with or without randomization
+    check_schedule(schedule, run, env_base)
 
     def make_factory(speed: float):
         env_cfg, rand_cfg = eval_env_configs(env_base, run.randomization, speed, bool(ecfg.randomize))
-        return env_factory(env_cfg, reward_cfg, rand_cfg, provider, run.mjcf, model_cfg,
+        return env_factory(env_cfg, reward_cfg, with_schedule(rand_cfg, schedule), provider, run.mjcf, model_cfg,
                            termination_cfg=run.termination)
 
     def make_episode_factory(speed: float):
-        return env_factory(episode_env_configs(env_base, speed), reward_cfg, run.randomization, provider, run.mjcf,
-                           model_cfg, termination_cfg=run.termination)
+        return env_factory(episode_env_configs(env_base, speed), reward_cfg, with_schedule(run.randomization, schedule),
+                           provider, run.mjcf, model_cfg, termination_cfg=run.termination)
 
     probe = make_factory(speeds[0])(num_envs=1, seed=0, seed_torch=False)
     try:
@@ -260,7 +272,7 @@ def evaluate_checkpoint(run, checkpoint: str | Path, speeds: list[float], out_di
     models.load_state_dict(state["models"])
     results = evaluate(models, make_factory, speeds, int(ecfg.steps), Path(out_dir), float(ecfg.side_offset),
                        bool(ecfg.record), seed=run.seed, episodes=int(ecfg.episodes),
-                       make_episode_factory=make_episode_factory)
+                       make_episode_factory=make_episode_factory, recover_after=disturbance_time(schedule))
     return {"task": "eval", "checkpoint": str(path), "iteration": int(state["iteration"]),
             "env_steps": int(state["env_steps"]), "reward": state["reward"].get("name"),
             "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "results": results}
@@ -273,6 +285,25 @@ EPISODE_COLUMNS = (("speed", "speed", "{:.2f}"), ("episodes", "episodes", "{:d}"
                    ("foot y", "foot_y_error", "{:.3f}"))
 
 
+def _command_lines(results: list[dict[str, Any]]) -> list[str]:
+    """Per speed, the turn success and the recovery after the first command, where there are any."""
+    lines = []
+    for r in results:
+        turns, times = r.get("turns"), r.get("recovery_times")
+        if turns:
+            deviation = turns.get("max_path_deviation")
+            lines.append(f"{r['speed']:.2f} m/s turns: {turns['succeeded']}/{turns['judged']} succeeded "
+                         f"({', '.join(f'{k} {v}' for k, v in sorted(turns['outcomes'].items()))})"
+                         + (f", largest path deviation {deviation:.2f} m" if deviation is not None else ""))
+        if times is not None:
+            known = [x for x in times if x is not None]
+            lines.append(f"{r['speed']:.2f} m/s after the first command: " + (
+                f"{len(known)}/{len(times)} full episodes settled within 0.2 m/s"
+                + (f", in {np.mean(known):.2f} s mean / {max(known):.2f} s largest" if known else "")
+                if times else "no full episode to judge the settling on"))
+    return lines
+
+
 def format_results(results: list[dict[str, Any]]) -> str:
     """A small table of :func:`tracking_errors` per speed (of the episode statistics and their
     termination reasons where the results have them)."""
@@ -281,7 +312,7 @@ def format_results(results: list[dict[str, Any]]) -> str:
         for r in results:
             ends = ", ".join(f"{k} {v}" for k, v in sorted(r["termination_reasons"].items()))
             lines.append("  ".join(f"{c[2].format(r[c[1]]):>10}" for c in EPISODE_COLUMNS) + f"  {ends}")
-        return "\n".join(lines)
+        return "\n".join(lines + _command_lines(results))
     cols = (("speed", "speed", "{:.2f}"), ("steps", "steps", "{:d}"), ("end", "termination_reason", "{}"),
             ("v_x mean", "mean_forward_speed", "{:.2f}"), ("|v_x err|", "vx_error", "{:.3f}"),
             ("|v_y err|", "vy_error", "{:.3f}"), ("|v_z err|", "vz_error", "{:.3f}"),

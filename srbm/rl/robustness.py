@@ -29,6 +29,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from srbm.env.schedule import disturbance_time, with_terms
 from srbm.errors import ConfigError
 
 
@@ -80,13 +81,6 @@ def _set_dotted(tree: dict[str, Any], dotted: str, value: Any) -> None:
     tree[leaf] = copy.deepcopy(value)
 
 
-def disturbance_time(terms: Mapping[str, Any]) -> float | None:
-    """The earliest ``time`` param of the interval terms (when the disturbance starts), or None."""
-    times = [float(t["params"]["time"]) for t in terms.values()
-             if (t.get("mode") == "interval" and (t.get("params") or {}).get("time") is not None)]
-    return min(times) if times else None
-
-
 def _short(value: Any) -> str:
     if isinstance(value, (list, tuple)) and len(value) == 2 and value[0] == value[1]:
         return f"{value[0]:g}"
@@ -95,36 +89,17 @@ def _short(value: Any) -> str:
 
 def scenario_randomization(base: Mapping[str, Any] | None, variant: Mapping[str, Any]) -> dict[str, Any]:
     """The run's randomization group with the variant's terms added (same name: replaced)."""
-    out = copy.deepcopy(dict(base or {}))
-    out["terms"] = {**dict(out.get("terms") or {}), **copy.deepcopy(dict(variant["terms"]))}
-    out["name"] = f"{out.get('name', 'none')}+{variant['label']}"
-    return out
+    return with_terms(base, variant["terms"], variant["label"])
 
 
 def check_variants(base: Mapping[str, Any] | None, found: list[dict[str, Any]],
                    env: Mapping[str, Any] | None = None) -> None:
     """Every variant's terms build (known funcs, params that fit their signatures) and fit its env
     settings (``env``: the run's, under the variant's own): one line each."""
-    from srbm.checks import check_env_events, check_randomization
-    from srbm.env.randomization import RandomizationManager
-
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
-    from srbm.env.schema import EnvConfig
-    from srbm.robot_model import env_robot_model
+    from srbm.checks import check_event_scenario
 
     for v in found:
-        rand = scenario_randomization(base, v)
-        try:
-            check_randomization(rand)
-            RandomizationManager(rand, env_robot_model((env or {}).get("robot"), (env or {}).get("name")))
-            OmegaConf.merge(OmegaConf.structured(EnvConfig), v["env"])
-            check_env_events(OmegaConf.to_container(OmegaConf.merge(dict(env or {}), v["env"])), rand)
-        except (TypeError, KeyError, ValueError, OmegaConfBaseException) as exc:
-            message = str(exc).splitlines()[0] if isinstance(exc, OmegaConfBaseException) else (
-                exc.args[0] if exc.args else str(exc))
-            raise ConfigError(f"robustness scenario {v['label']!r}: {message}") from None
+        check_event_scenario(f"robustness scenario {v['label']!r}", scenario_randomization(base, v), env, v["env"])
 
 
 ROW_KEYS = ("episodes", "steps", "survived_fraction", "mean_episode_length", "speed_error", "termination_reasons",
