@@ -292,6 +292,10 @@ def test_the_turn_table_on_the_command_line(reference_library, turn_libraries, t
         assert r["recovery_times"] is not None and len(r["recovery_times"]) == round(r["survived_fraction"] * 2)
     text = (out / "robustness.md").read_text()
     assert "Turn success" in text and "| turn angle=-90 |" in text and "| step_up |" in text
+    # the top view: each judged episode's paths from 0.5 s before its turn, at 20 Hz
+    verdict = rows[0]["turns"]["episodes"][0]
+    assert len(verdict["com_path"]) == len(verdict["ref_path"]) > 20
+    assert (out / "turn_paths.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize("angle", [90.0, -90.0])

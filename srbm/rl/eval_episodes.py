@@ -33,7 +33,8 @@ Per speed it gives
   time after it (from the turn's start to its judging time or the episode's end): the distance of
   each CoM point to the nearest point of the polyline the (spliced, world-placed) reference CoM
   draws over the episode, so a robot that lags its reference along the path is not counted as
-  off it (:func:`path_deviation`).
+  off it (:func:`path_deviation`). ``com_path`` and ``ref_path`` hold both paths (x, y, m) from
+  ``PATH_LEAD`` s before the turn's start to its judging time, for the top view.
 """
 
 from __future__ import annotations
@@ -56,6 +57,8 @@ RECOVERY_TOLERANCE = 0.2     # m/s
 TURN_JUDGE_AFTER = 2.0       # s after a turn's end (issue 24)
 TURN_HEADING_TOL_DEG = 10.0
 TURN_SPEED_TOL = 0.25        # m/s
+PATH_LEAD = 0.5              # s of running before a turn's start kept in its verdict's paths
+PATH_STRIDE = 2              # every 2nd policy step (20 Hz)
 
 
 def path_deviation(points: np.ndarray, path: np.ndarray) -> float:
@@ -85,8 +88,12 @@ def turn_outcome(log: list[dict], refused: int, time: np.ndarray, yaw: np.ndarra
     t = time[:length]
     if com_xy is not None and ref_xy is not None and length:
         over = (t >= turn["start"]) & (t <= judge)
+        shown = (t >= turn["start"] - PATH_LEAD) & (t <= judge)
         turn = {**turn, "path_deviation": path_deviation(com_xy[:length][over], ref_xy[:length]) if over.any()
-                else None}
+                else None,
+                # the top view's paths (srbm.rl.robustness.plot_turn_paths), every PATH_STRIDE-th step, mm
+                "com_path": np.round(com_xy[:length][shown][::PATH_STRIDE], 3).tolist(),
+                "ref_path": np.round(ref_xy[:length][shown][::PATH_STRIDE], 3).tolist()}
     if fell:                                   # strict: a termination at any time of the episode
         return {"outcome": "terminated", "success": False, **turn}
     if length == 0 or t[-1] < judge:

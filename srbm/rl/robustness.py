@@ -270,3 +270,52 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path | None:
     save_figure(fig, path, dpi=120)       # atomic
     plt.close(fig)
     return path
+
+
+TURN_COLORS = {"success": "tab:green", "missed": "tab:orange", "terminated": "tab:red", "not_judged": "0.6"}
+
+
+def plot_turn_paths(rows: list[dict[str, Any]], path: Path) -> Path | None:
+    """Top view of every turn episode's CoM path against its reference path (issue 24, as the
+    paper's fig. 4 for the turn library): one panel per speed, both directions in it, each
+    episode shifted so that its reference path starts at the origin; coloured by outcome.
+    None when no row asked for turns."""
+    episodes: dict[float, list[dict[str, Any]]] = {}
+    for r in rows:
+        for v in ((r.get("turns") or {}).get("episodes") or []):
+            if v.get("com_path"):
+                episodes.setdefault(r["speed"], []).append(v)
+    if not episodes:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    from srbm.viz.plots import save_figure
+
+    speeds = sorted(episodes)
+    cols = min(3, len(speeds))
+    rows_n = int(np.ceil(len(speeds) / cols))
+    fig, axes = plt.subplots(rows_n, cols, figsize=(max(4.2 * cols, 9.0), 4.2 * rows_n + 0.8), squeeze=False)
+    for ax, speed in zip(axes.flat, speeds):
+        for v in episodes[speed]:
+            ref, com = np.asarray(v["ref_path"], float), np.asarray(v["com_path"], float)
+            origin = ref[0]
+            ax.plot(*(ref - origin).T, color="k", linestyle="--", linewidth=1.0, alpha=0.6)
+            ax.plot(*(com - origin).T, color=TURN_COLORS.get(v["outcome"], "0.4"), linewidth=1.2, alpha=0.8)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{speed:g} m/s")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(speeds):]:
+        ax.axis("off")
+    handles = [Line2D([], [], color="k", linestyle="--", label="reference path")] + [
+        Line2D([], [], color=c, label=k.replace("_", " ")) for k, c in TURN_COLORS.items()]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8)
+    fig.suptitle("CoM paths through the turns against the reference (+90° up, -90° down)")
+    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    save_figure(fig, path, dpi=120)       # atomic
+    plt.close(fig)
+    return path

@@ -6,7 +6,8 @@
 The work is :mod:`srbm.rl.robustness`; this command checks the scenarios, loads the policy (its
 networks, reward and ``env.pd`` from the file, the environment from the command) and writes
 ``summary.json`` (every row), ``robustness.md`` (the table), ``robustness.png`` (survival
-against each scenario's first grid param) and ``recordings/<variant>.rrd`` (one episode of each
+against each scenario's first grid param), ``turn_paths.png`` (where turns were asked for: the
+top view of the CoM paths against the reference) and ``recordings/<variant>.rrd`` (one episode of each
 variant in Rerun, the push drawn as an arrow; ``robustness.record=false``: none) into the run
 directory.
 """
@@ -75,10 +76,12 @@ def robustness_task(cfg: DictConfig, out_dir: Path) -> dict:
                                        seeds[0], out / "recordings")
     atomic_write_text(out / "robustness.md", text + "\n")
     figure = robustness.plot(rows, out / "robustness.png")
+    turn_paths = robustness.plot_turn_paths(rows, out / "turn_paths.png")
     summary = {"task": "robustness", "checkpoint": str(path), "env_steps": int(state["env_steps"]),
                "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "seeds": seeds,
                "episodes": int(rcfg.get("episodes", 10)), "steps": int(rcfg.get("steps", 250)),
-               "plot": None if figure is None else str(figure), "recordings": recordings, "rows": rows}
+               "plot": None if figure is None else str(figure),
+               "turn_paths": None if turn_paths is None else str(turn_paths), "recordings": recordings, "rows": rows}
     atomic_write_json(out / "summary.json", summary)
     print(text)
     return summary
