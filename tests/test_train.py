@@ -247,6 +247,29 @@ def test_steps_to_stable_eval_is_the_first_of_the_consecutive_evaluations():
     assert stability_speeds([1.0, 2.0], 8, (0.1, 3.5)) == [1.0, 2.0]
 
 
+def test_a_stability_evaluation_pools_the_turns_and_its_row_reads_back(monkeypatch, tmp_path):
+    """Turn success pooled over speeds (judged turns only), kept in stability.csv beside the
+    survival; a run without turns leaves both turn columns empty."""
+    import srbm.rl.eval_episodes as eval_episodes
+    from srbm.rl.stability import append_row, evaluate_stability, read_rows
+
+    turns = {1.0: {"judged": 3, "succeeded": 2}, 2.0: {"judged": 1, "succeeded": 1}, 3.0: None}
+
+    def fake(models, factory, speed, episodes, steps, seed=0, recover_after=None):
+        out = {"episodes": 2, "survived_fraction": 0.5, "episode_lengths": [10, 20]}
+        return {**out, "turns": turns[speed]} if turns[speed] else out
+
+    monkeypatch.setattr(eval_episodes, "evaluate_episodes", fake)
+    result = evaluate_stability(None, lambda v: v, [1.0, 2.0, 3.0], 2, 20, seed=0)
+    assert result["turns_judged"] == 4 and result["turn_success"] == pytest.approx(0.75)
+    plain = evaluate_stability(None, lambda v: v, [3.0], 2, 20, seed=0)
+    assert plain["turns_judged"] is None and plain["turn_success"] is None
+    append_row(tmp_path, {"env_steps": 1, "iteration": 1, **result})
+    append_row(tmp_path, {"env_steps": 2, "iteration": 2, **plain})
+    rows = read_rows(tmp_path)
+    assert [(r["turns_judged"], r["turn_success"]) for r in rows] == [(4, 0.75), (None, None)]
+
+
 @pytest.mark.training
 def test_short_training_learns_and_resumes(trained, tmp_path):
     run, _ = trained

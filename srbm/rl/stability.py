@@ -9,7 +9,8 @@ stable once ``consecutive`` evaluations in a row reach ``survival`` (default 2 a
 steps to stable are the env steps of the first of them (:func:`steps_to_stable_eval`).
 
 Each evaluation is a row of ``stability.csv`` in the run directory (env steps, iteration,
-survival, mean episode length, per-speed survival) and its columns in that iteration's
+survival, mean episode length, per-speed survival and, where turns were asked for, the judged
+turns and their success fraction, :mod:`srbm.rl.eval_episodes`) and its columns in that iteration's
 ``metrics.csv`` row; its policy is kept as ``stability/env_steps_<N>.pt`` (a published-size
 file), so that any point can be judged again later, e.g. on ``env/sim=paper``
 (``python -m srbm task=eval checkpoint=<run>/stability/env_steps_<N>.pt env/sim=paper``).
@@ -29,7 +30,8 @@ from srbm.io import atomic_write_text
 
 CSV_NAME = "stability.csv"
 DIR_NAME = "stability"
-COLUMNS = ("env_steps", "iteration", "survival", "episodes", "mean_episode_length", "speeds", "survival_per_speed")
+COLUMNS = ("env_steps", "iteration", "survival", "episodes", "mean_episode_length", "speeds", "survival_per_speed",
+           "turns_judged", "turn_success")        # the last two empty where no turn was asked for
 
 
 def stability_speeds(speeds, count: int, speed_range: tuple[float, float]) -> list[float]:
@@ -55,10 +57,14 @@ def evaluate_stability(models, episode_factory: Callable[[float], Any], speeds, 
     total = sum(r["episodes"] for r in per_speed)
     survived = sum(r["survived_fraction"] * r["episodes"] for r in per_speed)
     lengths = [length for r in per_speed for length in r["episode_lengths"]]
+    turns = [r["turns"] for r in per_speed if r.get("turns")]
+    judged = sum(t["judged"] for t in turns)
     return {"survival": survived / max(total, 1), "episodes": total,
             "mean_episode_length": float(np.mean(lengths)) if lengths else math.nan,
             "speeds": [float(v) for v in speeds],
-            "survival_per_speed": [float(r["survived_fraction"]) for r in per_speed]}
+            "survival_per_speed": [float(r["survived_fraction"]) for r in per_speed],
+            "turns_judged": judged if turns else None,
+            "turn_success": sum(t["succeeded"] for t in turns) / judged if judged else None}
 
 
 def append_row(run_dir: Path, row: dict[str, Any]) -> None:
@@ -85,7 +91,9 @@ def read_rows(run_dir: Path) -> list[dict[str, Any]]:
                         "survival": float(r["survival"]), "episodes": int(float(r["episodes"])),
                         "mean_episode_length": float(r["mean_episode_length"]),
                         "speeds": [float(x) for x in r["speeds"].split()],
-                        "survival_per_speed": [float(x) for x in r["survival_per_speed"].split()]})
+                        "survival_per_speed": [float(x) for x in r["survival_per_speed"].split()],
+                        "turns_judged": int(float(r["turns_judged"])) if r.get("turns_judged") else None,
+                        "turn_success": float(r["turn_success"]) if r.get("turn_success") else None})
     return out
 
 

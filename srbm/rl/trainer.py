@@ -258,7 +258,10 @@ class Trainer:
         stability.append_row(self.out_dir, {"env_steps": self.env_steps, "iteration": self.iteration, **result})
         save_checkpoint(self.out_dir / stability.DIR_NAME / f"env_steps_{self.env_steps:010d}.pt",
                         published_state(self.checkpoint_state(), str(self.out_dir / CHECKPOINT)))
-        return {"stability_survival": result["survival"], "stability_mean_episode_length": result["mean_episode_length"]}
+        row = {"stability_survival": result["survival"], "stability_mean_episode_length": result["mean_episode_length"]}
+        if result.get("turn_success") is not None:
+            row["stability_turn_success"] = result["turn_success"]
+        return row
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> dict[str, Any]:
