@@ -155,9 +155,10 @@ def test_the_env_on_jiminy_passes_torchrl_checks_and_steps(library):
 
 
 def test_a_turn_command_runs_on_jiminy_as_on_mujoco(library, turn_libraries):
-    """The turn events are the env's (srbm/env/turns.py), so Jiminy takes them: a +90° turn asked
-    for 0.1 s in at 2 m/s is scheduled at the same times in both engines, and the turn observation
-    reads the new commanded heading; training's command mix builds on Jiminy too."""
+    """The turn events are the env's (srbm/env/turns.py), registered for Jiminy too: a +90° turn
+    asked for 0.1 s in at 2 m/s is accepted and scheduled as on MuJoCo (the schedule follows the
+    reference clock, not the simulator), and the turn observation reads the commanded heading
+    against the pelvis yaw of Jiminy's own state; training's command mix builds on Jiminy too."""
     fixed = [x for x in FIXED if not x.startswith("env.command.speed")]
     logs = {}
     for sim in ("paper", "jiminy"):

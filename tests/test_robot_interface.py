@@ -126,3 +126,25 @@ def test_a_checkpoint_from_before_the_pd_loop_moved_resumes(robot):
     saved["env"]["pd"] = copy.deepcopy(current["env"]["pd"])
     saved["env"]["observation"]["foot_point"] = [0.0, 0.0, 0.0]
     assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == ["env.observation"]
+
+
+def test_a_mapping_setting_is_compared_whole_on_resume():
+    """A run saved with an empty ``env.turns.libraries`` (the turn ablation needs none) resumes on
+    the same config: the saved mapping is not filled with the default's entries; another mapping, or
+    a saved config from before ``env.turns`` existed, compare as the values they are."""
+    import copy
+
+    from srbm.config import compose
+    from srbm.rl.resume import RESUME_MUST_MATCH, resume_mismatches
+    from srbm.tasks.rl_config import rl_run
+
+    current = rl_run(compose(["task=train", "env.turns.reference=heading"])).config
+    current["env"]["turns"]["libraries"] = {}                  # as a config built in code can hold it
+    saved = copy.deepcopy(current)
+    assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == []
+    saved["env"]["turns"]["libraries"] = {"90": "elsewhere"}
+    assert resume_mismatches(saved, current, RESUME_MUST_MATCH) == ["env.turns"]
+    plain = rl_run(compose(["task=train"])).config
+    older = copy.deepcopy(plain)
+    del older["env"]["turns"]                                  # a checkpoint from before turns
+    assert resume_mismatches(older, plain, RESUME_MUST_MATCH) == []

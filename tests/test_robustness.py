@@ -137,6 +137,7 @@ def test_a_scenario_with_its_own_speeds_runs_only_at_them(monkeypatch):
     ("robustness.scenarios.push.terms.push.func=psh", "psh"),
     ("robustness.speeds=[]", "robustness.speeds is empty"),
     ("+robustness.scenarios.long.speeds=[9.0]", "robustness.scenarios.long.speeds: 9.0 is outside"),
+    ("+robustness.scenarios.long.speeds=[fast]", "speeds in m/s"),
     ("robustness.scenarios.bumps.env.terrain.enabled=false", "add env.terrain.enabled=true"),
     ("+robustness.scenarios.long.env.episode_step=5", "episode_step"),
     ("robustness.scenarios.latency.grid.env.action_latency=[0.0013]", "env.action_latency=0.0013"),

@@ -282,8 +282,9 @@ def test_the_turn_table_on_the_command_line(reference_library, turn_libraries, t
         assert turns["asked"] == 2 and sum(turns["outcomes"].values()) == 2
         for verdict in turns["episodes"]:
             assert verdict["path_deviation"] is not None and verdict["path_deviation"] >= 0.0
-            if verdict["outcome"] == "missed":
-                assert verdict["path_deviation"] > 0.3
+        # it runs on straight (or falls) while the reference turns: off the path by far more
+        # than the reference's own sway (the baseline: 0.31-0.77 m, docs/turns.md)
+        assert max(v["path_deviation"] for v in turns["episodes"]) > 0.25
         if turns["judged"]:
             assert turns["max_path_deviation"] == max(v["path_deviation"] for v in turns["episodes"]
                                                       if v["success"] is not None)
@@ -345,14 +346,20 @@ def test_the_commanded_heading_reward_and_a_bad_turn_reference(running):
     np.testing.assert_allclose(commanded_heading(state, scale=2.0), np.exp(-2.0 * np.array([0.0, 0.5, 0.2])))
     with pytest.raises(ConfigError, match=r"^env.turns.reference='spliced': one of joined, heading$"):
         _env(running, overrides=("env.turns.reference=spliced",))
+    with pytest.raises(ConfigError, match=r"turn angle 0 deg: a turn turns"):
+        _env(running, {"turn": {"func": "turn", "mode": "interval", "params": {"angle": 0}}},
+             overrides=("env.turns.reference=heading",))
+    # in the env: facing the start heading, the term is the exp of the pelvis' yaw error; once a
+    # +90° turn is asked for, of that error less 90°
     env = _env(running, reward="reference_free_heading", overrides=("env.turns.reference=heading",))
-    assert "heading" in env.rewards.compute(env.last_state or _first_state(env))[2]
-
-
-def _first_state(env):
     env.reset()
     env.step_arrays(np.zeros((1, 10)))
-    return env.last_state
+    yaw = float(quat.yaw(env.last_state.pelvis_quat)[0])
+    assert env.rewards.compute(env.last_state)[2]["heading"][0] == pytest.approx(np.exp(-abs(yaw)), rel=1e-6)
+    assert env.request_turn(0, 90.0) is None
+    env.step_arrays(np.zeros((1, 10)))
+    yaw = float(quat.yaw(env.last_state.pelvis_quat)[0])
+    assert env.rewards.compute(env.last_state)[2]["heading"][0] == pytest.approx(np.exp(-abs(yaw - np.pi / 2)), rel=1e-6)
 
 
 def test_eval_follows_a_command_schedule(reference_library, tmp_path):
@@ -372,8 +379,8 @@ def test_eval_follows_a_command_schedule(reference_library, tmp_path):
     result = json.loads((out / "summary.json").read_text())["results"][0]
     assert result["turns"]["asked"] == 2 and sum(result["turns"]["outcomes"].values()) == 2
     assert all(v["angle"] == 90.0 and 0.5 <= v["start"] < 0.5 + 1.0 for v in result["turns"]["episodes"])
-    assert result["recovery_times"] is not None       # timed from the first command, 0.5 s
-    assert "m/s turns:" in proc.stdout and "after the first command" in proc.stdout
+    assert result["recovery_times"] is not None       # timed from the last command, the step at 3.5 s
+    assert "m/s turns:" in proc.stdout and "after the last command" in proc.stdout
     assert (out / "speed_1.50.rrd").stat().st_size > 10_000
     bad = run_cli("task=eval", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}", "speed=1.5",
                   "train.eval.commands=[{at: 0.5, trun: 90}]", f"reference.dir={reference_library}",

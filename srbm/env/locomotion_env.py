@@ -419,17 +419,22 @@ class LocomotionEnv(EnvBase):
 
     # ------------------------------------------------------------------ turns (srbm.env.turns)
     def _check_turn_angles(self) -> None:
-        """Every turn event's angles have a library (env.turns.libraries): a ConfigError otherwise."""
+        """Every turn event's angles have a library (env.turns.libraries; without a turn reference:
+        are a turn, :meth:`_check_heading_angle`): a ConfigError otherwise."""
         from srbm.env.turns import command_mix, random_turns, turn
 
-        if self._turns_cfg.reference == "heading":      # no turn library: every angle goes
-            return
+        check = self._check_heading_angle if self._turns_cfg.reference == "heading" else self.turn_libraries.check
         for term in self.randomization.terms:
             if term.func is turn:
-                self.turn_libraries.check(float(term.params.get("angle", 90.0)))
+                check(float(term.params.get("angle", 90.0)))
             elif term.func is random_turns or term.func is command_mix:
                 for angle in term.params.get("angles", (90.0, -90.0)):
-                    self.turn_libraries.check(float(angle))
+                    check(float(angle))
+
+    @staticmethod
+    def _check_heading_angle(angle: float) -> None:
+        if not 1e-6 < abs(float(angle)) < 360.0:
+            raise ConfigError(f"turn angle {float(angle):g} deg: a turn turns, by less than a full circle")
 
     def request_turn(self, i: int, angle: float) -> str | None:
         """Schedule robot ``i``'s turn by ``angle`` degrees (:mod:`srbm.env.turns`): None when
@@ -493,6 +498,7 @@ class LocomotionEnv(EnvBase):
         """:meth:`request_turn` without a turn reference (``env.turns.reference=heading``,
         :mod:`srbm.env.turns`): at the lead foot's next touch-down the running reference, its
         heading frame and its path turn by ``angle`` about its CoM there."""
+        self._check_heading_angle(angle)
         if self._turning[i]:
             return "turning"
         speed, limits = float(self._speed[i]), self._turns_cfg.speed_range

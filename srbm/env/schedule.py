@@ -67,8 +67,18 @@ def with_schedule(randomization: Mapping[str, Any] | None, terms: Mapping[str, A
     return with_terms(randomization, terms, "commands") if terms else copy.deepcopy(dict(randomization or {}))
 
 
+def _times(terms: Mapping[str, Any]) -> list[float]:
+    return [float(t["params"]["time"]) for t in terms.values()
+            if (t.get("mode") == "interval" and (t.get("params") or {}).get("time") is not None)]
+
+
 def disturbance_time(terms: Mapping[str, Any]) -> float | None:
     """The earliest ``time`` param of the interval terms (when a disturbance or command starts), or None."""
-    times = [float(t["params"]["time"]) for t in terms.values()
-             if (t.get("mode") == "interval" and (t.get("params") or {}).get("time") is not None)]
+    times = _times(terms)
     return min(times) if times else None
+
+
+def last_command_time(terms: Mapping[str, Any]) -> float | None:
+    """The latest ``time`` param of the interval terms (the schedule's last command), or None."""
+    times = _times(terms)
+    return max(times) if times else None

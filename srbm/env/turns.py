@@ -34,8 +34,10 @@ are **frozen** while a robot turns (a speed request then is kept and followed af
 **Without the turn reference** (``env.turns.reference=heading``, issue 24's ablation): no turn
 library is read. At the lead foot's next touch-down the running reference itself is turned by the
 angle about its CoM there (same phase, same speed, CoM continuous), and with it the heading frame
-and the path: the command, and every heading-frame reward, jump to the new heading at once, so a
-reward knows only the commanded heading. The robot counts as turning (speed commands wait, the
+and the path: every heading-frame reward jumps to the new heading at once, so a reward knows only
+the commanded heading. As with a joined turn, the command itself (the target heading, which the
+``heading_command`` observation and the ``commanded_heading`` reward read) changes at the request,
+up to one running period before the touch-down. The robot counts as turning (speed commands wait, the
 turn's clock runs 0 -> 1) for ``env.turns.periods`` running periods from there, the joined
 turns' length; ``env.turns.speed_range`` limits the speeds a turn is accepted at.
 

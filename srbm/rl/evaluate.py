@@ -38,7 +38,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from srbm import rotations as quat
 from srbm.env.rollout import run_episode
-from srbm.env.schedule import disturbance_time, schedule_terms, with_schedule
+from srbm.env.schedule import last_command_time, schedule_terms, with_schedule
 from srbm.rl.models import Models
 
 FRAME_KEYS = ("t", "com", "com_vel", "pelvis_pos", "pelvis_quat", "angmom_body", "foot_pos", "foot_force",
@@ -147,8 +147,8 @@ def evaluate(models: Models, make_factory, speeds, steps: int, out_dir: Path | N
     ``make_factory(speed)`` gives the env factory for that speed. With ``episodes`` > 0 and
     ``make_episode_factory(speed)``, each speed's result is that many randomized episodes'
     statistics (:func:`srbm.rl.eval_episodes.evaluate_episodes`) with the recorded rollout's
-    :func:`tracking_errors` under ``"rollout"`` (with ``recover_after``, a command's time: the
-    recovery times too); else it is the rollout's errors."""
+    :func:`tracking_errors` under ``"rollout"`` (with ``recover_after``, the last command's time:
+    the recovery times too); else it is the rollout's errors."""
     from srbm.rl.eval_episodes import evaluate_episodes
     from srbm.viz.rollout_recordings import record_eval_rollout
 
@@ -272,7 +272,7 @@ def evaluate_checkpoint(run, checkpoint: str | Path, speeds: list[float], out_di
     models.load_state_dict(state["models"])
     results = evaluate(models, make_factory, speeds, int(ecfg.steps), Path(out_dir), float(ecfg.side_offset),
                        bool(ecfg.record), seed=run.seed, episodes=int(ecfg.episodes),
-                       make_episode_factory=make_episode_factory, recover_after=disturbance_time(schedule))
+                       make_episode_factory=make_episode_factory, recover_after=last_command_time(schedule))
     return {"task": "eval", "checkpoint": str(path), "iteration": int(state["iteration"]),
             "env_steps": int(state["env_steps"]), "reward": state["reward"].get("name"),
             "sim": run.env.get("sim"), "randomization": (run.randomization or {}).get("name"), "results": results}
@@ -286,7 +286,7 @@ EPISODE_COLUMNS = (("speed", "speed", "{:.2f}"), ("episodes", "episodes", "{:d}"
 
 
 def _command_lines(results: list[dict[str, Any]]) -> list[str]:
-    """Per speed, the turn success and the recovery after the first command, where there are any."""
+    """Per speed, the turn success and the recovery after the last command, where there are any."""
     lines = []
     for r in results:
         turns, times = r.get("turns"), r.get("recovery_times")
@@ -297,7 +297,7 @@ def _command_lines(results: list[dict[str, Any]]) -> list[str]:
                          + (f", largest path deviation {deviation:.2f} m" if deviation is not None else ""))
         if times is not None:
             known = [x for x in times if x is not None]
-            lines.append(f"{r['speed']:.2f} m/s after the first command: " + (
+            lines.append(f"{r['speed']:.2f} m/s after the last command: " + (
                 f"{len(known)}/{len(times)} full episodes settled within 0.2 m/s"
                 + (f", in {np.mean(known):.2f} s mean / {max(known):.2f} s largest" if known else "")
                 if times else "no full episode to judge the settling on"))

@@ -9,6 +9,7 @@ observation with more blocks (:mod:`srbm.rl.widen`).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -55,12 +56,23 @@ def _with_env_defaults(saved: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(env, dict):
         return saved
 
-    def fill(defaults: Any, given: Any) -> Any:
-        if isinstance(defaults, dict) and isinstance(given, dict):
-            return {**defaults, **{k: fill(defaults.get(k), v) for k, v in given.items()}}
-        return given
+    return with_declared_defaults({**saved, "env": _fill_fields(EnvConfig(), env)})
 
-    return with_declared_defaults({**saved, "env": fill(dataclasses.asdict(EnvConfig()), env)})
+
+def _fill_fields(default: Any, given: Any) -> Any:
+    """``given`` (a plain mapping of the dataclass ``default``'s kind) with the fields it lacks at
+    ``default``'s values, nested dataclass fields filled likewise; a mapping-valued *setting*
+    (e.g. ``env.turns.libraries``) is a value: the saved one is kept whole, never merged."""
+    if not (dataclasses.is_dataclass(default) and isinstance(given, dict)):
+        return given
+    out = dict(given)
+    for f in dataclasses.fields(default):
+        value = getattr(default, f.name)
+        if f.name in out:
+            out[f.name] = _fill_fields(value, out[f.name])
+        else:
+            out[f.name] = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else copy.deepcopy(value)
+    return out
 
 
 def with_declared_defaults(config: dict[str, Any]) -> dict[str, Any]:

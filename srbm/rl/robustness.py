@@ -44,7 +44,10 @@ def variants(scenarios: Mapping[str, Any]) -> list[dict[str, Any]]:
                               "(terms, grid, env, steps, speeds)")
         own_speeds = spec.get("speeds")
         if own_speeds is not None:
-            own_speeds = [float(x) for x in (own_speeds if isinstance(own_speeds, (list, tuple)) else [own_speeds])]
+            try:
+                own_speeds = [float(x) for x in (own_speeds if isinstance(own_speeds, (list, tuple)) else [own_speeds])]
+            except (TypeError, ValueError):
+                raise ConfigError(f"robustness.scenarios.{name}.speeds={own_speeds!r}: speeds in m/s") from None
             if not own_speeds:
                 raise ConfigError(f"robustness.scenarios.{name}.speeds is empty (leave it out for robustness.speeds)")
         terms = copy.deepcopy(dict(spec.get("terms") or {}))

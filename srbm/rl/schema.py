@@ -130,7 +130,7 @@ class EvalConfig:
     # deterministic actions): summary.json results[i] are their statistics
     episodes: int = 10
     randomize: bool = False         # the recorded deterministic rollout (phase 0): randomization on?
-    # a command schedule for every rollout and episode (srbm/env/schedule.py), e.g.
+    # task=eval only: a command schedule for its rollout and episodes (srbm/env/schedule.py), e.g.
     # [{at: 1.0, turn: 90}, {at: 6.0, speed: 1.0}]: turns and speed steps at episode times
     commands: list[Any] = field(default_factory=list)
     side_offset: float = 1.0        # m: the reference is drawn this far to the robot's left
