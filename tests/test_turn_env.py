@@ -210,7 +210,8 @@ def test_turn_success_is_judged_2_s_after_the_turn_on_heading_and_speed():
     assert turn_outcome(log, 0, t, heading, 0.8 * vel, goal, 400, False)["outcome"] == "missed"
     assert turn_outcome(log, 0, t, heading, vel, goal, 150, True)["outcome"] == "terminated"
     assert turn_outcome(log, 0, t, heading, vel, goal, 150, False)["success"] is None           # cut short
-    assert turn_outcome([], 1, t, heading, vel, goal, 400, False)["outcome"] == "refused"
+    refused = turn_outcome([], 1, t, heading, vel, goal, 400, False)
+    assert refused["outcome"] == "refused" and refused["success"] is None         # not judged
     assert turn_outcome([], 0, t, heading, vel, goal, 400, False) is None
 
 

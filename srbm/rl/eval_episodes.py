@@ -28,7 +28,8 @@ Per speed it gives
   ``TURN_JUDGE_AFTER`` s after the turn's end the pelvis heading within ``TURN_HEADING_TOL_DEG`` of
   the target and the CoM's speed along it (averaged over ``RECOVERY_WINDOW`` s) within
   ``TURN_SPEED_TOL`` of the command; an episode cut by its time limit before then is not judged,
-  one whose turn was refused counts as ``refused``. Each verdict also gives ``path_deviation``,
+  one whose every turn was refused (e.g. at a speed outside the turn libraries') counts as
+  ``refused`` and is not judged either: the refusal is the command's, not the policy's. Each verdict also gives ``path_deviation``,
   the largest distance (m) of the CoM from the reference CoM's path over the turn and the judging
   time after it (from the turn's start to its judging time or the episode's end): the distance of
   each CoM point to the nearest point of the polyline the (spliced, world-placed) reference CoM
@@ -82,7 +83,7 @@ def turn_outcome(log: list[dict], refused: int, time: np.ndarray, yaw: np.ndarra
     planar velocity (steps, 2) and goal speed, and where given its CoM's and reference CoM's planar
     positions (steps, 2) for the path deviation; None: no turn asked for."""
     if not log:
-        return {"outcome": "refused", "success": False} if refused else None
+        return {"outcome": "refused", "success": None} if refused else None   # not the policy's: not judged
     turn = log[0]
     judge = turn["end"] + TURN_JUDGE_AFTER
     t = time[:length]
