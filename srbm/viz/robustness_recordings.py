@@ -20,6 +20,7 @@ import numpy as np
 import rerun as rr
 
 from srbm.trajectory import Trajectory
+from srbm.viz.rerun_robot import robot_scene
 from srbm.viz.rerun_rollout import log_rollout, mode_runs, rollout_blueprint
 from srbm.viz.rerun_trajectory import write_recording
 from srbm.viz.rollout_recordings import EVAL_PLOT_TITLES, eval_rollout
@@ -86,12 +87,13 @@ def record_scenario_rollout(r: dict[str, Any], path: str | Path, title: str | No
     roll.series = {**roll.series, "forward_speed": {**roll.series["forward_speed"],
                                                     "asked": np.asarray(r["speed_goal"], float)}}
     entity = "robustness"
+    scene = robot_scene(r.get("model"))       # built once: the meshes and the pelvis the camera tracks
 
     def log(rec):
-        log_rollout(rec, r.get("model"), roll, entity, side_offset)
+        log_rollout(rec, scene, roll, entity, side_offset)
         _log_push(rec, r, f"{entity}/robot/world")
         _log_terrain(rec, r, f"{entity}/robot/world")
 
-    return write_recording(path, log, rollout_blueprint(roll, entity, side_offset, EVAL_PLOT_TITLES),
+    return write_recording(path, log, rollout_blueprint(roll, entity, side_offset, EVAL_PLOT_TITLES, robot=scene),
                            recording_id=f"robustness-{uuid.uuid4()}", application_id="srbm_robustness",
                            title=title)
