@@ -356,6 +356,7 @@ TRAIN_ANY_VALUE: dict[str, str] = {
     "stability.at_start": "on or off", "collector.critic_in_collection": "on or off",
     "resume": "a path, checked when loaded (exit 5)", "init_from": "a path, checked when loaded (exit 5)",
     "compare.baseline": "the name of an arm (check_train)",
+    "eval.commands": "a command schedule, checked by task=eval (srbm.env.schedule.schedule_terms: one line each)",
 }
 # string fields naming a registry entry: (field, module, registry attribute)
 TRAIN_REGISTRIES = (

@@ -142,8 +142,10 @@ def test_a_scenario_with_its_own_speeds_runs_only_at_them(monkeypatch):
     ("+robustness.scenarios.long.env.episode_step=5", "episode_step"),
     ("robustness.scenarios.latency.grid.env.action_latency=[0.0013]", "env.action_latency=0.0013"),
 ])
-def test_a_bad_scenario_is_one_line(tmp_path, override, message):
-    proc = run_cli("task=robustness", f"checkpoint={POLICY}", override, f"hydra.run.dir={tmp_path / 'r'}")
+def test_a_bad_scenario_is_one_line(reference_library, tmp_path, override, message):
+    speeds = [] if override.startswith("robustness.speeds") else ["robustness.speeds=[1.0]"]   # in the session's library
+    proc = run_cli("task=robustness", f"checkpoint={POLICY}", override, *speeds, f"reference.dir={reference_library}",
+                   f"hydra.run.dir={tmp_path / 'r'}")
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and message in lines[0], lines
