@@ -108,6 +108,11 @@ def planar(psi) -> np.ndarray:
     return yaw_matrix(psi)[..., :2, :2]
 
 
+def wrap_angle(a):
+    """Angles ``a`` (rad) wrapped to [-pi, pi)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
 def rotate_z(v, psi) -> np.ndarray:
     """Vectors ``v`` (..., 3) turned by ``psi`` (rad, broadcast against ``v[..., 0]``) about the
     world z axis."""

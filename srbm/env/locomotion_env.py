@@ -379,7 +379,7 @@ class LocomotionEnv(EnvBase):
                     progress[i] = min(max((times[i] - segs[i].start) / segs[i].duration, 0.0), 1.0)
                     continue
                 d = float(quat.yaw(out["q"][i])) - yaw[i] - segs[i].yaw0_local
-                heading[i] = yaw[i] + (d + np.pi) % (2 * np.pi) - np.pi
+                heading[i] = yaw[i] + quat.wrap_angle(d)
         out["turn_progress"] = progress
         out["heading"] = heading
         self._active_segments = segs

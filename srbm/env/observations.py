@@ -29,7 +29,7 @@ import numpy as np
 
 from srbm import rotations as quat
 from srbm.env.manager import TermManager, plain
-from srbm.env.path import heading_error, lateral_offset
+from srbm.env.path import commanded_heading, heading_error, lateral_offset
 from srbm.registry import Registry
 
 OBSERVATIONS: Registry[Callable[..., np.ndarray]] = Registry("observation term")
@@ -140,17 +140,11 @@ def path_heading_error(env, state) -> np.ndarray:
     return np.stack([np.sin(error), np.cos(error)], axis=1)
 
 
-def _heading(state) -> np.ndarray:
-    """(N,) the heading frame's yaw (srbm.env.turns; 0 without turns)."""
-    return np.zeros(state.com.shape[0]) if state.heading is None else np.asarray(state.heading, float)
-
-
 @observation("heading_command", 2)
 def heading_command(env, state) -> np.ndarray:
     """sin and cos of the commanded heading minus the pelvis heading (rad, left positive): the
     target of the last requested turn from its request on (0 error in straight running)."""
-    target = _heading(state) if state.target_heading is None else np.asarray(state.target_heading, float)
-    error = target - quat.yaw(state.pelvis_quat)
+    error = commanded_heading(state) - quat.yaw(state.pelvis_quat)
     return np.stack([np.sin(error), np.cos(error)], axis=1)
 
 

@@ -52,5 +52,14 @@ def lateral_offset(state) -> np.ndarray:
 
 def heading_error(state) -> np.ndarray:
     """(N,) the pelvis heading minus the path's, wrapped to [-pi, pi) (rad, left positive)."""
-    error = quat.yaw(state.pelvis_quat) - _path(state)[:, 2]
-    return (error + np.pi) % (2 * np.pi) - np.pi
+    return quat.wrap_angle(quat.yaw(state.pelvis_quat) - _path(state)[:, 2])
+
+
+def commanded_heading(state) -> np.ndarray:
+    """(N,) the commanded heading (rad): the target of the last requested turn
+    (:mod:`srbm.env.turns`), else the heading frame's yaw (0 without turns)."""
+    if state.target_heading is not None:
+        return np.asarray(state.target_heading, float)
+    if state.heading is not None:
+        return np.asarray(state.heading, float)
+    return np.zeros(np.shape(state.pelvis_quat)[0])

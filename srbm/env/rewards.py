@@ -52,6 +52,7 @@ import numpy as np
 
 from srbm import rotations as quat
 from srbm.env.manager import TermManager, plain
+from srbm.env.path import commanded_heading as path_commanded_heading
 from srbm.env.path import lateral_offset
 from srbm.env.sim import StepState
 from srbm.registry import Registry
@@ -229,11 +230,7 @@ def upright(state: StepState, scale: float = 1.0) -> np.ndarray:
 
 @REWARD_TERMS.register("commanded_heading")
 def commanded_heading(state: StepState, scale: float = 1.0) -> np.ndarray:
-    n = state.pelvis_quat.shape[0]
-    target = (np.zeros(n) if state.heading is None else np.asarray(state.heading, float)) \
-        if state.target_heading is None else np.asarray(state.target_heading, float)
-    error = (quat.yaw(state.pelvis_quat) - target + np.pi) % (2 * np.pi) - np.pi
-    return np.exp(-scale * np.abs(error))
+    return np.exp(-scale * np.abs(quat.wrap_angle(quat.yaw(state.pelvis_quat) - path_commanded_heading(state))))
 
 
 @REWARD_TERMS.register("action_rate")

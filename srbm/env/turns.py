@@ -165,7 +165,7 @@ class TurnLibraries:
     def _turned_deg(lib) -> float:
         tr = lib.entry(0)
         d = float(quat.yaw(tr.q[-1]) - quat.yaw(tr.q[0]))
-        return math.degrees((d + math.pi) % (2 * math.pi) - math.pi)
+        return math.degrees(quat.wrap_angle(d))
 
     def speed_range(self, angle: float) -> tuple[float, float]:
         return self.library(angle).speed_range

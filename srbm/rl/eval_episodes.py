@@ -100,7 +100,7 @@ def turn_outcome(log: list[dict], refused: int, time: np.ndarray, yaw: np.ndarra
     if length == 0 or t[-1] < judge:
         return {"outcome": "not_judged", "success": None, **turn}
     k = int(np.searchsorted(t, judge))
-    error = float(np.degrees((yaw[k] - turn["target_heading"] + np.pi) % (2 * np.pi) - np.pi))
+    error = float(np.degrees(quat.wrap_angle(yaw[k] - turn["target_heading"])))
     window = (t >= judge - 0.5 * RECOVERY_WINDOW) & (t <= judge + 0.5 * RECOVERY_WINDOW)
     direction = np.array([np.cos(turn["target_heading"]), np.sin(turn["target_heading"])])
     speed = float(np.mean(vel[:length][window] @ direction))
