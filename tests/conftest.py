@@ -84,13 +84,14 @@ def reference_library(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def turn_libraries(reference_library, tmp_path_factory) -> dict[str, str]:
     """The joined +90° and -90° turn libraries (conf/library/joined_turn*_speeds.yaml) at 1.5 and
-    2.0 m/s, joined to the session's running library: angle -> directory."""
+    2.0 m/s, joined to the session's running library: ``env.turns.libraries``' names (left, right)
+    -> directory."""
     root = tmp_path_factory.mktemp("turns")
     out = {}
-    for angle, name in (("90", "joined_turn_speeds"), ("-90", "joined_turn_right_speeds")):
+    for side, name in (("left", "joined_turn_speeds"), ("right", "joined_turn_right_speeds")):
         proc = run_cli(f"library={name}", "library.values=[1.5,2.0]", f"library.dir={root / name}",
                        f"reference.dir={reference_library}", "output.recording=false", "output.plots=false",
                        f"hydra.run.dir={root / ('job_' + name)}", timeout=600)
         assert proc.returncode == 0, proc.stderr[-3000:]
-        out[angle] = str(root / name)
+        out[side] = str(root / name)
     return out

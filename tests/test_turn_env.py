@@ -163,6 +163,30 @@ def test_a_turn_angle_without_a_library_is_one_line(running):
     assert env_slow.request_turn(0, 90.0) == "speed"         # below the turn libraries' 1.5 m/s: refused
 
 
+def test_the_turn_libraries_are_named_and_each_turns_by_its_own_angle(running, turn_libraries):
+    """``env.turns.libraries`` maps names to libraries and reads each one's angle from the library:
+    one side is replaced on the command line by its name (Hydra's grammar has no key ``-90``); two
+    libraries of one angle, a missing library, and a numeric name (a run saved before the names)
+    whose library turns the other way are one line each; a numeric name that is right still works."""
+    from srbm.config import compose
+    from srbm.env.turns import TurnLibraries
+
+    cfg = compose(["task=train", "env.turns.libraries.right=/elsewhere/right", "~env.turns.libraries.left"])
+    assert dict(cfg.env.turns.libraries) == {"right": "/elsewhere/right"}
+    assert TurnLibraries(turn_libraries).angles == [-90.0, 90.0]
+    twice = TurnLibraries({"left": turn_libraries["left"], "again": turn_libraries["left"]})
+    with pytest.raises(ConfigError, match=r"^env.turns.libraries: left and again both turn 90 deg$"):
+        twice.check(90.0)
+    with pytest.raises(ConfigError, match=r"^env.turns.libraries.right: /nowhere/right is not a library"):
+        TurnLibraries({"right": "/nowhere/right"}).check(-90.0)
+    assert TurnLibraries({"90": "/nowhere/left"}).angles == [90.0]          # stated: nothing loaded
+    wrong = TurnLibraries({"90": turn_libraries["right"]})
+    with pytest.raises(ConfigError, match=r"^env.turns.libraries.90: .* turns -90.0 deg, not 90$"):
+        wrong.library(90.0)
+    old = TurnLibraries({"90": turn_libraries["left"], "-90": turn_libraries["right"]})
+    assert old.speed_range(-90.0) == (1.5, 2.0) and old.angles == [-90.0, 90.0]
+
+
 def test_a_second_random_turn_waits_for_the_first_to_end(running):
     env = _env(running, {"turns": {"func": "random_turns", "mode": "interval",
                                    "params": {"probability": 1.0, "count": [2, 2], "window": [0.1, 0.2],
@@ -265,8 +289,8 @@ def test_the_turn_table_on_the_command_line(reference_library, turn_libraries, t
     out = tmp_path / "turns"
     # env.turns.libraries' default paths are relative to the working directory: the session's there
     (tmp_path / "outputs" / "libraries").mkdir(parents=True)
-    for angle, name in (("90", "joined_turn_speeds"), ("-90", "joined_turn_right_speeds")):
-        (tmp_path / "outputs" / "libraries" / name).symlink_to(turn_libraries[angle])
+    for side, name in (("left", "joined_turn_speeds"), ("right", "joined_turn_right_speeds")):
+        (tmp_path / "outputs" / "libraries" / name).symlink_to(turn_libraries[side])
     proc = run_cli("task=robustness", "robustness=turns", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}",
                    "robustness.speeds=[2.0]", "robustness.episodes=2", "robustness.steps=260",
                    "robustness.scenarios.step_down.speeds=[2.0]",

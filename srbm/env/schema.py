@@ -98,12 +98,12 @@ class CommandConfig:
 
 @dataclass
 class TurnsConfig:
-    """Turn commands (srbm/env/turns.py): the joined-turn libraries by angle (deg, + left) ->
-    library directory (relative: to the working directory, else to the repository); loaded only
-    when a turn is asked for."""
+    """Turn commands (srbm/env/turns.py): the joined-turn libraries, a name -> library directory
+    (relative: to the working directory, else to the repository), each turning by its own angle
+    (+ left); loaded only when a turn is asked for (the env's turn events check theirs at start)."""
 
     libraries: dict[str, str] = field(default_factory=lambda: {
-        "90": "outputs/libraries/joined_turn_speeds", "-90": "outputs/libraries/joined_turn_right_speeds"})
+        "left": "outputs/libraries/joined_turn_speeds", "right": "outputs/libraries/joined_turn_right_speeds"})
     # what a turn does to the reference (srbm/env/turns.py, TURN_REFERENCES): joined (the joined-turn
     # library's turn spliced in) or heading (issue 24's ablation: no turn reference; the running
     # reference and its heading frame turn by the angle at once at the turn's start)

@@ -11,8 +11,9 @@ A turn is requested by an event term (mode ``interval``, like the speed commands
   probability ``turn_fraction``, else one speed step with probability ``step_fraction``, else
   plain running (conf/randomization/turns.yaml).
 
-The turn itself is an entry of a joined-turn library (``env.turns.libraries``: angle in degrees
--> library directory; ``joined_turn_speeds`` +90°, ``joined_turn_right_speeds`` -90°): a 6-step
+The turn itself is an entry of a joined-turn library (``env.turns.libraries``: a name -> library
+directory, the angle the library's own; ``left``: ``joined_turn_speeds`` +90°, ``right``:
+``joined_turn_right_speeds`` -90°): a 6-step
 turn whose first knot is the running reference's state at a touch-down of its *lead* foot (its
 first stance: left for +90°, at running phase 0; right for -90°, at the running cycle's right
 touch-down, phase 0.5) and whose last knot is that state turned by the angle. At a request the
@@ -123,43 +124,77 @@ def lead_phase(run_ref, turn_traj=None, first: str | None = None) -> float:
     raise ConfigError(f"a turn starting in {first} cannot join a running cycle of modes {list(traj.modes)}")
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 class TurnLibraries:
-    """The joined-turn libraries by angle (degrees), loaded on first use."""
+    """The joined-turn libraries of ``env.turns.libraries``: a name (a label: ``left``, ``right``)
+    -> library directory, loaded on first use. A library's angle is its own heading change (its
+    first entry's, to the degree), so a name never has to spell a signed number (Hydra's
+    override grammar has no key ``-90``: ``env.turns.libraries.right=DIR`` replaces one,
+    ``~env.turns.libraries.right`` drops it). A numeric name (runs saved before the names) states
+    the angle, and its library is checked against it when loaded."""
 
     def __init__(self, libraries: Mapping[str, str] | None) -> None:
-        self.paths = {float(k): str(v) for k, v in dict(libraries or {}).items()}
-        self._libs: dict[float, Any] = {}
+        self.paths = {str(k): str(v) for k, v in dict(libraries or {}).items()}
+        self._libs: dict[str, Any] = {}
+        self._angles: dict[str, float] = {n: float(n) for n in self.paths if _is_number(n)}
         self._refs: dict[tuple[float, float], Any] = {}
 
     @property
     def angles(self) -> list[float]:
-        return sorted(self.paths)
+        by_angle: dict[float, str] = {}
+        for name in self.paths:
+            angle = self._angle(name)
+            if angle in by_angle:
+                raise ConfigError(f"env.turns.libraries: {by_angle[angle]} and {name} both turn {angle:g} deg")
+            by_angle[angle] = name
+        return sorted(by_angle)
 
-    def _key(self, angle: float) -> float:
-        for a in self.paths:
-            if abs(a - float(angle)) < 1e-6:
-                return a
-        have = ", ".join(f"{a:g}" for a in self.angles) or "none"
+    def _angle(self, name: str) -> float:
+        if name not in self._angles:
+            self._angles[name] = float(round(self._turned_deg(self._load(name))))
+        return self._angles[name]
+
+    def _key(self, angle: float) -> str:
+        angles = self.angles
+        for name in self.paths:
+            if abs(self._angle(name) - float(angle)) < 1e-6:
+                return name
+        have = ", ".join(f"{a:g}" for a in angles) or "none"
         raise ConfigError(f"turn angle {float(angle):g} deg is not in env.turns.libraries (angles: {have})")
 
     def check(self, angle: float) -> None:
         self._key(angle)
 
-    def library(self, angle: float):
+    def _load(self, name: str):
+        from srbm.errors import FileProblem
         from srbm.library import Library
 
-        key = self._key(angle)
-        lib = self._libs.get(key)
+        lib = self._libs.get(name)
         if lib is None:
-            path = Path(self.paths[key])
+            path = Path(self.paths[name])
             if not path.is_absolute() and not path.exists():
                 path = REPO / path
-            lib = Library.load(path)
-            turned = self._turned_deg(lib)
-            if abs(turned - key) > 1.0:
-                raise ConfigError(f"env.turns.libraries.{key:g}: {path} turns {turned:.1f} deg, not {key:g}")
-            self._libs[key] = lib
+            try:
+                lib = Library.load(path)
+            except FileProblem as exc:
+                raise ConfigError(f"env.turns.libraries.{name}: {exc} (the turn libraries: python -m srbm "
+                                  "library=joined_turn_speeds, library=joined_turn_right_speeds)") from None
+            if name in self._angles:
+                turned = self._turned_deg(lib)
+                if abs(turned - self._angles[name]) > 1.0:
+                    raise ConfigError(f"env.turns.libraries.{name}: {path} turns {turned:.1f} deg, not {name}")
+            self._libs[name] = lib
         return lib
+
+    def library(self, angle: float):
+        return self._load(self._key(angle))
 
     @staticmethod
     def _turned_deg(lib) -> float:
@@ -175,7 +210,7 @@ class TurnLibraries:
         (played once, from its time 0 to its duration)."""
         from srbm.looped_reference import LoopedReference
 
-        key = (self._key(angle), round(float(speed), 9))
+        key = (float(angle), round(float(speed), 9))
         ref = self._refs.get(key)
         if ref is None:
             ref = self._refs[key] = LoopedReference(self.library(angle).interpolate(float(speed)))
