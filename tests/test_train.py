@@ -270,6 +270,24 @@ def test_a_stability_evaluation_pools_the_turns_and_its_row_reads_back(monkeypat
     assert [(r["turns_judged"], r["turn_success"]) for r in rows] == [(4, 0.75), (None, None)]
 
 
+def test_stability_csv_keeps_one_timeline_when_a_run_resumes_from_an_older_checkpoint(tmp_path):
+    """A run resumed from a checkpoint older than its last evaluations drops them (the resumed
+    run makes them again), and a new evaluation replaces any row at or past its env steps."""
+    from srbm.rl.stability import append_row, drop_rows_after, read_rows
+
+    def row(steps, survival):
+        return {"env_steps": steps, "iteration": steps // 100, "survival": survival, "episodes": 2,
+                "mean_episode_length": 10.0, "speeds": [1.0], "survival_per_speed": [survival]}
+
+    for steps in (100, 200, 300):
+        append_row(tmp_path, row(steps, 0.5))
+    assert drop_rows_after(tmp_path, 250) == [300] and drop_rows_after(tmp_path, 250) == []
+    assert [r["env_steps"] for r in read_rows(tmp_path)] == [100, 200]
+    append_row(tmp_path, row(200, 1.0))                 # the same point evaluated again
+    assert [(r["env_steps"], r["survival"]) for r in read_rows(tmp_path)] == [(100, 0.5), (200, 1.0)]
+    assert drop_rows_after(tmp_path / "none", 0) == []  # no stability.csv: nothing to drop
+
+
 @pytest.mark.training
 def test_short_training_learns_and_resumes(trained, tmp_path):
     run, _ = trained

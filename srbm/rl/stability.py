@@ -68,9 +68,25 @@ def evaluate_stability(models, episode_factory: Callable[[float], Any], speeds, 
 
 
 def append_row(run_dir: Path, row: dict[str, Any]) -> None:
-    """Add an evaluation to ``stability.csv`` (rewritten atomically)."""
-    rows = read_rows(run_dir)
+    """Add an evaluation to ``stability.csv`` (rewritten atomically). Rows at or past its env steps
+    are dropped first: they are evaluations of a run resumed from an earlier checkpoint, on a
+    timeline that the resumed run replaces."""
+    rows = [r for r in read_rows(run_dir) if r["env_steps"] < int(row["env_steps"])]
     rows.append(row)
+    _write_rows(run_dir, rows)
+
+
+def drop_rows_after(run_dir: Path, env_steps: int) -> list[int]:
+    """Remove the evaluations past ``env_steps`` (a run resumed from a checkpoint older than its
+    last evaluations); returns their env steps. Their policy files stay in ``stability/``."""
+    rows = read_rows(run_dir)
+    dropped = [r["env_steps"] for r in rows if r["env_steps"] > int(env_steps)]
+    if dropped:
+        _write_rows(run_dir, [r for r in rows if r["env_steps"] <= int(env_steps)])
+    return dropped
+
+
+def _write_rows(run_dir: Path, rows: list[dict[str, Any]]) -> None:
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(COLUMNS), lineterminator="\n")
     writer.writeheader()

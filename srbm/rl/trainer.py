@@ -190,6 +190,10 @@ class Trainer:
         self.resumed_from = str(file)
         self.init_from = state.get("init_from")
         print(f"srbm: resuming {file} at iteration {self.iteration} ({self.env_steps} env steps)", file=sys.stderr)
+        dropped = stability.drop_rows_after(self.out_dir, self.env_steps)
+        if dropped:
+            print(f"srbm: {stability.CSV_NAME}: dropped the evaluations at {', '.join(map(str, dropped))} env steps, "
+                  f"past the checkpoint (they are made again as the run gets there)", file=sys.stderr)
 
     def _init_from(self, path) -> None:
         """A new run whose networks (normaliser statistics included) are the checkpoint's, with a
