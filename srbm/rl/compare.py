@@ -132,10 +132,17 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     result["report"] = _report(result)
     from srbm.viz.learning_curves import plot_learning_curves
 
-    plot_learning_curves(root / "fig7.png", curves, means, result, episode_steps, title=title)
+    plot_learning_curves(root / "fig7.png", curves, means, result, episode_steps, title=title,
+                         paper_marks=PAPER_MARKS)
     result["curves"] = str(root / "curves.csv")
     result["figure"] = str(root / "fig7.png")
     return result
+
+
+# the paper's steps to a stable gait (sec. VI, fig. 7), read off its figure: with the reference
+# and without; marked on fig7.png and quoted beside each ratio
+PAPER_REFERENCE_STEPS, PAPER_FREE_STEPS = 0.8e7, 2.0e7
+PAPER_MARKS = (("paper: 0.8e7 with the reference", PAPER_REFERENCE_STEPS), ("2.0e7 without", PAPER_FREE_STEPS))
 
 
 def _ratio_bound(reference: float | None, free: float | None, reference_budget, free_budget) -> dict[str, Any] | None:
@@ -178,7 +185,8 @@ def _report(result: dict[str, Any]) -> list[str]:
             if bound:
                 word = {"measured": "", "lower": "more than ", "upper": "less than "}[bound["kind"]]
                 lines.append(f"{base} / {arm} steps to stable ({what}): {word}{bound['value']:.2f}x "
-                             f"(paper: ~2.5x, 2.0e7 vs 0.8e7)")
+                             f"(paper: ~{PAPER_FREE_STEPS / PAPER_REFERENCE_STEPS:.1f}x, "
+                             f"{PAPER_FREE_STEPS:.1e} vs {PAPER_REFERENCE_STEPS:.1e})")
             else:
                 lines.append(f"{base} / {arm} steps to stable ({what}): unknown (neither reached a stable "
                              f"gait within its budget)")
