@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 import torch
 
 from conftest import REPO, cassie_xml, run_cli
@@ -56,14 +57,15 @@ def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch)
     assert (run / "metrics.csv").is_file() and (run / "checkpoint.pt").is_file()
 
 
-def test_the_committed_policies_load_without_pickle_and_the_reference_one_runs(reference_library, tmp_path):
-    """policies/*.pt stay loadable by the code (weights only), and run_reference.pt still runs:
-    randomized episodes at 1 m/s on the paper's simulation setting last every step asked."""
-    for name in ("run_reference", "run_reference_free"):
-        state = torch.load(REPO / "policies" / f"{name}.pt", map_location="cpu", weights_only=True)
-        assert state["published"]["env_steps"] > 1_000_000, name
+@pytest.mark.parametrize("name", ["run_reference", "run_reference_free"])
+def test_the_committed_running_policies_load_without_pickle_and_run(name, reference_library, tmp_path):
+    """policies/*.pt stay loadable by the code (weights only), and both running policies (the
+    reference-tracking one and fig. 7's reference-free arm) still run: randomized episodes at
+    1 m/s on the paper's simulation setting last every step asked, near the commanded speed."""
+    state = torch.load(REPO / "policies" / f"{name}.pt", map_location="cpu", weights_only=True)
+    assert state["published"]["env_steps"] > 1_000_000, name
     steps = 80
-    proc = run_cli("task=eval", f"checkpoint={REPO / 'policies' / 'run_reference.pt'}", "speed=1.0", "env/sim=paper",
+    proc = run_cli("task=eval", f"checkpoint={REPO / 'policies' / f'{name}.pt'}", "speed=1.0", "env/sim=paper",
                    f"train.eval.steps={steps}", "train.eval.episodes=3", "train.eval.record=false",
                    f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}",
                    f"hydra.run.dir={tmp_path / 'eval'}")
