@@ -37,6 +37,13 @@ import numpy as np
 from srbm.io import atomic_write_text
 from srbm.rl.metrics import read_csv
 
+# the paper's steps to a stable gait (sec. VI, fig. 7), read off its figure: with the reference
+# and without; marked on fig7.png and quoted beside each ratio
+PAPER_REFERENCE_STEPS, PAPER_FREE_STEPS = 0.8e7, 2.0e7
+PAPER_MARKS = ((f"paper: {PAPER_REFERENCE_STEPS:.1e} with the reference", PAPER_REFERENCE_STEPS),
+               (f"{PAPER_FREE_STEPS:.1e} without", PAPER_FREE_STEPS))
+
+
 def steps_to_stable(env_steps, lengths, threshold: float, consecutive: int) -> float | None:
     """``env_steps`` at the first of ``consecutive`` iterations in a row with length >= threshold."""
     run = 0
@@ -137,12 +144,6 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     result["curves"] = str(root / "curves.csv")
     result["figure"] = str(root / "fig7.png")
     return result
-
-
-# the paper's steps to a stable gait (sec. VI, fig. 7), read off its figure: with the reference
-# and without; marked on fig7.png and quoted beside each ratio
-PAPER_REFERENCE_STEPS, PAPER_FREE_STEPS = 0.8e7, 2.0e7
-PAPER_MARKS = (("paper: 0.8e7 with the reference", PAPER_REFERENCE_STEPS), ("2.0e7 without", PAPER_FREE_STEPS))
 
 
 def _ratio_bound(reference: float | None, free: float | None, reference_budget, free_budget) -> dict[str, Any] | None:
