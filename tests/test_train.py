@@ -623,7 +623,7 @@ def test_compare_stops_on_a_signal_to_its_own_pid(tmp_path):
 # ---------------------------------------------------------------------- fig. 7 and sweeps
 @pytest.mark.training
 def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
-    from srbm.rl.compare import aggregate, steps_to_stable
+    from srbm.rl.compare import aggregate, earliest_possible, steps_to_stable
     from srbm.rl.metrics import write_csv
     from srbm.tasks.compare import arm_budget, forwarded_overrides
 
@@ -673,7 +673,22 @@ def test_compare_aggregates_curves_and_steps_to_stable(tmp_path):
     assert slow["steps_to_stable"]["reference_free"] is None
     bound = slow["sample_efficiency_bound"]["reference"]
     assert bound["kind"] == "lower" and bound["value"] == pytest.approx(30 * step / slow["steps_to_stable"]["reference"])
-    assert any("more than" in line for line in slow["report"])
+    assert any("at least" in line for line in slow["report"])
+    assert slow["steps_to_stable_bound"] == {"reference_free": {"kind": "lower", "value": 30 * step}}
+    assert slow["arms"]["reference_free"]["steps_to_stable_bound"] == {0: {"kind": "lower", "value": 30 * step}}
+    assert slow["steps_to_stable_eval_bound"] == {}       # no evaluations: no bound, no ratio
+    assert slow["sample_efficiency_bound_eval"]["reference"] is None
+    # neither arm gets there: both have only lower bounds, and the ratio is undetermined
+    (tmp_path / "slow" / "reference_seed0" / "metrics.csv").write_text(
+        (tmp_path / "slow" / "reference_free_seed0" / "metrics.csv").read_text())
+    both = aggregate(tmp_path / "slow", ["reference", "reference_free"], [0], 250, 0.98, 3, baseline="reference_free")
+    assert both["sample_efficiency_bound"]["reference"] == {
+        "kind": "undetermined", "value": None, "steps_at_least": 30 * step, "baseline_steps_at_least": 30 * step}
+    assert any("undetermined" in line for line in both["report"])
+    # a stretch at the threshold that the next iterations could complete bounds from its start
+    assert earliest_possible([1, 2, 3, 4], [250, 100, 246, 250], 245) == 3
+    assert earliest_possible([1, 2, 3], [250, 246, 100], 245) == 3
+    assert earliest_possible([], [], 245) is None
 
     kept = forwarded_overrides(["reward=reference", "train.total_frames=1e6", "seed=3", "task=compare",
                                 "hydra/launcher=joblib", "hydra.run.dir=x", "train.resume=y", "env.pd.centre=standing"],

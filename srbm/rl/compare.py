@@ -54,6 +54,20 @@ def steps_to_stable(env_steps, lengths, threshold: float, consecutive: int) -> f
     return None
 
 
+def earliest_possible(env_steps, values, threshold: float) -> float | None:
+    """Where a run that has not yet been stable could still start its stable stretch: the steps of
+    the trailing values at or above ``threshold`` (a stretch the next ones may complete), else
+    after the last (``None`` for no values). A lower bound on its steps to stable: the ``value``
+    of ``steps_to_stable_bound`` (``kind`` ``lower``: at least this many steps)."""
+    start = None
+    for steps, value in zip(env_steps, values):
+        ok = value is not None and not math.isnan(value) and value >= threshold
+        start = (start if start is not None else float(steps)) if ok else None
+    if start is not None:
+        return start
+    return float(env_steps[-1]) if len(env_steps) else None
+
+
 def run_name(arm: str, seed: int) -> str:
     return f"{arm}_seed{int(seed)}"
 
@@ -115,6 +129,15 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
             reached = [v for v in per_seed.values() if v is not None]
             entry["seeds_stable"] = len(reached)
             entry["median_steps_to_stable"] = float(np.median(reached)) if len(reached) == len(runs) else None
+        # per seed that has not got there: at least how many steps it needs (what it has run)
+        entry["steps_to_stable_bound"] = {
+            seed: {"kind": "lower", "value": earliest_possible(c["env_steps"], c["mean_episode_length"], threshold)}
+            for seed, c in runs.items() if per_seed[seed] is None}
+        entry["steps_to_stable_eval_bound"] = {
+            seed: {"kind": "lower", "value": earliest_possible([r["env_steps"] for r in rows],
+                                                               [r["survival"] for r in rows], survival)}
+            for seed, rows in ((s, sorted(r, key=lambda x: x["env_steps"])) for s, r in evaluations.items())
+            if entry["steps_to_stable_eval"][seed] is None and rows}
         reached_eval = [v for v in entry["steps_to_stable_eval"].values() if v is not None]
         entry["median_steps_to_stable_eval"] = (float(np.median(reached_eval)) if reached_eval
                                                 and len(reached_eval) == len(runs) else None)
@@ -123,6 +146,14 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     result["steps_to_stable"] = {arm: e.get("mean_curve_steps_to_stable") for arm, e in result["arms"].items()}
     result["steps_to_stable_eval"] = {arm: e.get("median_steps_to_stable_eval") for arm, e in result["arms"].items()}
     result["env_steps_run"] = {arm: e.get("env_steps") for arm, e in result["arms"].items()}
+    # the mean curve's (training criterion) and the median seed's (evaluation) lower bound where
+    # the arm has not got there: the ratios' bounds below use them
+    result["steps_to_stable_bound"] = {arm: _arm_bound(e, "steps_to_stable_bound") for arm, e in result["arms"].items()
+                                       if result["steps_to_stable"].get(arm) is None and e.get("steps_to_stable_bound")}
+    result["steps_to_stable_eval_bound"] = {arm: _arm_bound(e, "steps_to_stable_eval_bound")
+                                            for arm, e in result["arms"].items()
+                                            if result["steps_to_stable_eval"].get(arm) is None
+                                            and e.get("steps_to_stable_eval_bound")}
     result["stability_criterion"] = {"survival": survival, "consecutive": eval_consecutive}
     # ratios: the baseline's steps to stable over each other arm's, under each criterion
     base = result["arms"].get(baseline, {})
@@ -133,9 +164,10 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
             continue
         for suffix, key in (("", "steps_to_stable"), ("_eval", "steps_to_stable_eval")):
             a, b = result[key].get(arm), result[key].get(baseline)
+            lower = result[f"{key}_bound"]
             result[f"sample_efficiency_ratio{suffix}"][arm] = (b / a) if (a and b) else None
-            result[f"sample_efficiency_bound{suffix}"][arm] = _ratio_bound(a, b, e.get("env_steps"),
-                                                                           base.get("env_steps"))
+            result[f"sample_efficiency_bound{suffix}"][arm] = _ratio_bound(
+                a, b, (lower.get(arm) or {}).get("value"), (lower.get(baseline) or {}).get("value"))
     result["report"] = _report(result)
     from srbm.viz.learning_curves import plot_learning_curves
 
@@ -146,15 +178,25 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     return result
 
 
-def _ratio_bound(reference: float | None, free: float | None, reference_budget, free_budget) -> dict[str, Any] | None:
+def _arm_bound(entry: dict[str, Any], key: str) -> dict[str, Any]:
+    """An arm's lower bound over its seeds: the smallest (every seed needs at least its own)."""
+    return {"kind": "lower", "value": min(b["value"] for b in entry[key].values())}
+
+
+def _ratio_bound(reference: float | None, free: float | None, reference_lower, free_lower) -> dict[str, Any] | None:
     """What the runs say about baseline / arm steps to stable (``free`` the baseline's,
-    ``reference`` the arm's) where one did not get there: it needed more than its budget."""
+    ``reference`` the arm's; ``*_lower`` the least steps one that did not get there needs, from
+    ``earliest_possible``). Where neither got there, both only have lower bounds and the ratio
+    is undetermined (``kind`` ``undetermined``, ``value`` null)."""
     if reference and free:
         return {"kind": "measured", "value": free / reference}
-    if reference and not free and free_budget:
-        return {"kind": "lower", "value": float(free_budget) / reference}     # ratio > this
-    if free and not reference and reference_budget:
-        return {"kind": "upper", "value": free / float(reference_budget)}     # ratio < this
+    if reference and not free and free_lower:
+        return {"kind": "lower", "value": float(free_lower) / reference}     # ratio >= this
+    if free and not reference and reference_lower:
+        return {"kind": "upper", "value": free / float(reference_lower)}     # ratio <= this
+    if not free and not reference and free_lower and reference_lower:
+        return {"kind": "undetermined", "value": None, "steps_at_least": float(reference_lower),
+                "baseline_steps_at_least": float(free_lower)}
     return None
 
 
@@ -183,8 +225,12 @@ def _report(result: dict[str, Any]) -> list[str]:
     base = result["baseline"]
     for suffix, what in (("", "training curve"), ("_eval", "evaluation")):
         for arm, bound in result[f"sample_efficiency_bound{suffix}"].items():
-            if bound:
-                word = {"measured": "", "lower": "more than ", "upper": "less than "}[bound["kind"]]
+            if bound and bound["kind"] == "undetermined":
+                lines.append(f"{base} / {arm} steps to stable ({what}): undetermined (neither reached a "
+                             f"stable gait: {arm} needs at least {bound['steps_at_least']:.3g} steps, "
+                             f"{base} at least {bound['baseline_steps_at_least']:.3g})")
+            elif bound:
+                word = {"measured": "", "lower": "at least ", "upper": "at most "}[bound["kind"]]
                 lines.append(f"{base} / {arm} steps to stable ({what}): {word}{bound['value']:.2f}x "
                              f"(paper: ~{PAPER_FREE_STEPS / PAPER_REFERENCE_STEPS:.1f}x, "
                              f"{PAPER_FREE_STEPS:.1e} vs {PAPER_REFERENCE_STEPS:.1e})")
