@@ -41,6 +41,8 @@ def plot_learning_curves(path: Path, curves, means, result, episode_steps: int,
             stable = entry.get("mean_curve_steps_to_stable")
             if stable is not None:
                 train.axvline(stable, color=color, linestyle=":", linewidth=1.2)
+                train.annotate(f"{stable / 1e6:.1f} M", (stable, 0.42 * episode_steps), color=color, fontsize=7,
+                               rotation=90, ha="right", va="bottom")
         for seed, rows in entry.get("stability_evaluations", {}).items():
             if rows:
                 steps, survival = zip(*rows)
@@ -62,6 +64,9 @@ def plot_learning_curves(path: Path, curves, means, result, episode_steps: int,
         ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
     train.axhline(episode_steps, color="0.4", linestyle="--", linewidth=1.0, label=f"maximum ({episode_steps})")
+    if result.get("threshold") is not None:
+        train.axhline(float(result["threshold"]), color="0.4", linestyle=":", linewidth=1.0,
+                      label=f"stable: {result['consecutive']} in a row >= {float(result['threshold']):.0f}")
     train.set_ylim(0, episode_steps * 1.08)
     train.set_ylabel("mean episode length [steps]")
     train.set_title(title, fontsize=10)
