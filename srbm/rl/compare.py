@@ -108,7 +108,8 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
         per_seed = {seed: steps_to_stable(c["env_steps"], c["mean_episode_length"], threshold, consecutive)
                     for seed, c in runs.items()}
         entry: dict[str, Any] = {"seeds": sorted(runs), "steps_to_stable": per_seed}
-        evaluations = {seed: read_rows(root / run_name(arm, seed)) for seed in runs}
+        evaluations = {seed: sorted(read_rows(root / run_name(arm, seed)), key=lambda r: r["env_steps"])
+                       for seed in runs}
         entry["stability_evaluations"] = {seed: [(r["env_steps"], r["survival"]) for r in rows]
                                           for seed, rows in evaluations.items()}
         entry["steps_to_stable_eval"] = {seed: steps_to_stable_eval(rows, survival, eval_consecutive)
@@ -129,18 +130,23 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
             reached = [v for v in per_seed.values() if v is not None]
             entry["seeds_stable"] = len(reached)
             entry["median_steps_to_stable"] = float(np.median(reached)) if len(reached) == len(runs) else None
-        # per seed that has not got there: at least how many steps it needs (what it has run)
-        entry["steps_to_stable_bound"] = {
-            seed: {"kind": "lower", "value": earliest_possible(c["env_steps"], c["mean_episode_length"], threshold)}
-            for seed, c in runs.items() if per_seed[seed] is None}
-        entry["steps_to_stable_eval_bound"] = {
-            seed: {"kind": "lower", "value": earliest_possible([r["env_steps"] for r in rows],
-                                                               [r["survival"] for r in rows], survival)}
-            for seed, rows in ((s, sorted(r, key=lambda x: x["env_steps"])) for s, r in evaluations.items())
-            if entry["steps_to_stable_eval"][seed] is None and rows}
         reached_eval = [v for v in entry["steps_to_stable_eval"].values() if v is not None]
         entry["median_steps_to_stable_eval"] = (float(np.median(reached_eval)) if reached_eval
                                                 and len(reached_eval) == len(runs) else None)
+        # per seed that has not got there: at least how many steps it needs (what it has run)
+        entry["steps_to_stable_bound"] = {
+            seed: _lower(earliest_possible(c["env_steps"], c["mean_episode_length"], threshold))
+            for seed, c in runs.items() if per_seed[seed] is None}
+        entry["steps_to_stable_eval_bound"] = {
+            seed: _lower(earliest_possible([r["env_steps"] for r in rows], [r["survival"] for r in rows], survival))
+            for seed, rows in evaluations.items() if entry["steps_to_stable_eval"][seed] is None and rows}
+        if runs and entry["mean_curve_steps_to_stable"] is None:      # the criterion judges the mean curve
+            entry["mean_curve_steps_to_stable_bound"] = _lower(earliest_possible(*means[arm], threshold))
+        # the median over seeds is at least the median of each seed's steps or lower bound
+        known = [entry["steps_to_stable_eval"][seed] or entry["steps_to_stable_eval_bound"].get(seed, {}).get("value")
+                 for seed in runs]
+        if runs and entry["median_steps_to_stable_eval"] is None and all(known):
+            entry["median_steps_to_stable_eval_bound"] = _lower(float(np.median(known)))
         result["arms"][arm] = entry
 
     result["steps_to_stable"] = {arm: e.get("mean_curve_steps_to_stable") for arm, e in result["arms"].items()}
@@ -148,12 +154,11 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     result["env_steps_run"] = {arm: e.get("env_steps") for arm, e in result["arms"].items()}
     # the mean curve's (training criterion) and the median seed's (evaluation) lower bound where
     # the arm has not got there: the ratios' bounds below use them
-    result["steps_to_stable_bound"] = {arm: _arm_bound(e, "steps_to_stable_bound") for arm, e in result["arms"].items()
-                                       if result["steps_to_stable"].get(arm) is None and e.get("steps_to_stable_bound")}
-    result["steps_to_stable_eval_bound"] = {arm: _arm_bound(e, "steps_to_stable_eval_bound")
+    result["steps_to_stable_bound"] = {arm: e["mean_curve_steps_to_stable_bound"] for arm, e in result["arms"].items()
+                                       if e.get("mean_curve_steps_to_stable_bound")}
+    result["steps_to_stable_eval_bound"] = {arm: e["median_steps_to_stable_eval_bound"]
                                             for arm, e in result["arms"].items()
-                                            if result["steps_to_stable_eval"].get(arm) is None
-                                            and e.get("steps_to_stable_eval_bound")}
+                                            if e.get("median_steps_to_stable_eval_bound")}
     result["stability_criterion"] = {"survival": survival, "consecutive": eval_consecutive}
     # ratios: the baseline's steps to stable over each other arm's, under each criterion
     base = result["arms"].get(baseline, {})
@@ -178,9 +183,9 @@ def aggregate(root: Path, arms: list[str], seeds: list[int], episode_steps: int 
     return result
 
 
-def _arm_bound(entry: dict[str, Any], key: str) -> dict[str, Any]:
-    """An arm's lower bound over its seeds: the smallest (every seed needs at least its own)."""
-    return {"kind": "lower", "value": min(b["value"] for b in entry[key].values())}
+def _lower(steps: float | None) -> dict[str, Any] | None:
+    """A lower bound on steps to stable (``kind`` ``lower``), or ``None`` where there is none."""
+    return None if steps is None else {"kind": "lower", "value": steps}
 
 
 def _ratio_bound(reference: float | None, free: float | None, reference_lower, free_lower) -> dict[str, Any] | None:
