@@ -57,7 +57,8 @@ def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch)
     assert (run / "metrics.csv").is_file() and (run / "checkpoint.pt").is_file()
 
 
-@pytest.mark.parametrize("name", ["run_reference", "run_reference_free", "run_reference_ff_paper", "run_reference_paper"])
+@pytest.mark.parametrize("name", ["run_reference", "run_reference_free", "run_reference_ff_paper", "run_reference_paper",
+                                  "run_robust"])
 def test_the_committed_running_policies_load_without_pickle_and_run(name, reference_library, tmp_path):
     """policies/*.pt stay loadable by the code (weights only), and the running policies (the
     reference-tracking one and fig. 7's arms) still run: randomized episodes at

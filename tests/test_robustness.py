@@ -149,3 +149,26 @@ def test_a_bad_scenario_is_one_line(reference_library, tmp_path, override, messa
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and message in lines[0], lines
+
+
+def test_the_robust_policy_survives_the_slow_down_that_topples_the_reference_policy(reference_library, tmp_path):
+    """The commanded speed stepped 2.0 -> 0.5 m/s 1 s into the episode, on the paper's simulation
+    setting with paper randomization: the published fine-tune policies/run_robust.pt survives every
+    episode and settles to the new speed; run_reference.pt, trained on steady commands only, falls
+    in most (its committed table: 20 % at 2 m/s, docs/robustness.md)."""
+    survival = {}
+    for name in ("run_robust", "run_reference"):
+        out = tmp_path / name
+        proc = run_cli("task=robustness", f"checkpoint={REPO / 'policies' / f'{name}.pt'}", "env/sim=paper",
+                       "robustness.speeds=[2.0]", "robustness.episodes=4", "robustness.steps=200",
+                       "robustness.record=false", *only("speed_step"),
+                       "robustness.scenarios.speed_step.grid.speed_step.to=[0.5]",
+                       "robustness.scenarios.speed_step.terms.speed_step.params.time=1.0",
+                       "train.progress=false", f"robot.mjcf={cassie_xml()}", f"reference.dir={reference_library}",
+                       f"hydra.run.dir={out}")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        (row,) = json.loads((out / "summary.json").read_text())["rows"]
+        survival[name] = row["survived_fraction"]
+        if name == "run_robust":
+            assert row["recovered_fraction"] == 1.0 and row["max_recovery_time"] < 4.0, row
+    assert survival["run_robust"] == 1.0 and survival["run_reference"] <= 0.5, survival
