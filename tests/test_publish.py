@@ -61,7 +61,7 @@ def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch)
                                   "run_robust"])
 def test_the_committed_running_policies_load_without_pickle_and_run(name, reference_library, tmp_path):
     """policies/*.pt stay loadable by the code (weights only), and the running policies (the
-    reference-tracking one and fig. 7's arms) still run: randomized episodes at
+    reference-tracking one, fig. 7's arms and the robust fine-tune) still run: randomized episodes at
     1 m/s on the paper's simulation setting last every step asked, near the commanded speed."""
     state = torch.load(REPO / "policies" / f"{name}.pt", map_location="cpu", weights_only=True)
     assert state["published"]["env_steps"] > 1_000_000, name
