@@ -139,6 +139,7 @@ class Config:
     yaw: Optional[float] = None
     steps: Optional[int] = None
     distance: Optional[float] = None
+    end_speed: Optional[float] = None   # a speed change's (maneuver=joined_speed_change), m/s
     robot: RobotConfig = MISSING
     maneuver: Any = MISSING
     constraints: dict[str, Any] = field(default_factory=dict)

@@ -44,6 +44,9 @@ from srbm.trajectory import Trajectory
 PARAMETERS = ("join_z", "join_qw", "join_qx", "join_qy", "join_qz", "join_vx", "join_vy", "join_vz",
               "join_wx", "join_wy", "join_wz", "join_lead_x", "join_lead_y", "join_trail_x", "join_trail_y",
               "join_trail_yaw")
+# a second join's (the state a speed change ends in, srbm/to/maneuvers/joined_speed_change.py)
+END_PREFIX = "end_"
+END_PARAMETERS = tuple(END_PREFIX + name for name in PARAMETERS)
 CYCLE_MODES = ["stance_left", "stance_right"]   # the running cycle a join is read from
 FEET = {"left": 0, "right": 1}
 
@@ -94,9 +97,10 @@ class GaitJoin:
         return {name: float(x) for name, x in zip(PARAMETERS, values)}
 
     @classmethod
-    def from_parameters(cls, values, lead: int = 0) -> "GaitJoin":
-        """The join from a mapping holding :data:`PARAMETERS` (e.g. a solved segment's settings)."""
-        x = np.array([float(values[name]) for name in PARAMETERS])
+    def from_parameters(cls, values, lead: int = 0, prefix: str = "") -> "GaitJoin":
+        """The join from a mapping holding :data:`PARAMETERS` (e.g. a solved segment's settings;
+        ``prefix`` :data:`END_PREFIX`: a speed change's end join, :data:`END_PARAMETERS`)."""
+        x = np.array([float(values[prefix + name]) for name in PARAMETERS])
         return cls(lead=int(lead), z=float(x[0]), q=x[1:5], v=x[5:8], w=x[8:11], lead_xy=x[11:13],
                    trail_xy=x[13:15], trail_yaw=float(x[15]))
 
@@ -131,9 +135,10 @@ def _relative_qpos(tr: Trajectory, k: int, heading: float) -> tuple[np.ndarray, 
 
 
 def join_errors(tr: Trajectory, cycle: Trajectory, angle_deg: float, lead: int = 0,
-                kinematics=None) -> dict[str, dict[str, float]]:
+                kinematics=None, end_cycle: Trajectory | None = None) -> dict[str, dict[str, float]]:
     """How far ``tr``'s first and last knots are from the running ``cycle`` at ``lead``'s
-    touch-down: ``{"start": {...}, "end": {...}}``, each with :func:`state_errors` and
+    touch-down (the last from ``end_cycle``'s, where given: a speed change's end speed):
+    ``{"start": {...}, "end": {...}}``, each with :func:`state_errors` and
 
     * ``feet_m``: both feet's ground points from the CoM (``foot_pos - p``: the trajectory's
       stance feet and the footholds its swing feet leave from and land on), against the cycle's
@@ -145,26 +150,27 @@ def join_errors(tr: Trajectory, cycle: Trajectory, angle_deg: float, lead: int =
 
     The end is compared in the heading turned by ``angle_deg``; positions along the ground are
     where the turn takes the runner, so the CoM is compared in height only."""
-    join = GaitJoin.of_cycle(cycle, lead)
     k_join, k_trail = join_knots(cycle, lead)
     last = tr.num_knots - 1
     out = {}
-    ground = np.zeros((2, 3))     # the cycle's feet at the touch-down: both on the ground
-    ground[lead] = cycle.foot_pos[k_join, lead] - cycle.p[k_join]
-    ground[1 - lead] = cycle.foot_pos[k_trail, 1 - lead] - cycle.p[k_trail]
-    for name, k, heading in (("start", 0, 0.0), ("end", last, float(np.radians(angle_deg)))):
+    for name, k, heading, cyc in (("start", 0, 0.0, cycle),
+                                  ("end", last, float(np.radians(angle_deg)), end_cycle if end_cycle is not None else cycle)):
+        join = GaitJoin.of_cycle(cyc, lead)
+        ground = np.zeros((2, 3))     # the cycle's feet at the touch-down: both on the ground
+        ground[lead] = cyc.foot_pos[k_join, lead] - cyc.p[k_join]
+        ground[1 - lead] = cyc.foot_pos[k_trail, 1 - lead] - cyc.p[k_trail]
         errors = state_errors(tr, k, join, heading)
         feet = rotations.yaw_matrix(-heading) @ (tr.foot_pos[k] - tr.p[k]).T
         errors["feet_m"] = float(np.max(np.linalg.norm(feet.T - ground, axis=1)))
-        if tr.qpos is not None and cycle.qpos is not None:
+        if tr.qpos is not None and cyc.qpos is not None:
             root, quat, joints = _relative_qpos(tr, k, heading)
-            root_c, quat_c, joints_c = _relative_qpos(cycle, k_join, 0.0)
+            root_c, quat_c, joints_c = _relative_qpos(cyc, k_join, 0.0)
             errors.update(root_position_m=float(np.linalg.norm(root - root_c)),
                           root_orientation_rad=float(rotations.angle(quat, quat_c)),
                           joints_rad=float(np.max(np.abs(joints - joints_c))))
             if kinematics is not None:
                 feet_full = rotations.yaw_matrix(-heading) @ (kinematics.measure(tr.qpos[k]).feet - tr.p[k]).T
-                feet_cycle = kinematics.measure(cycle.qpos[k_join]).feet - cycle.p[k_join]
+                feet_cycle = kinematics.measure(cyc.qpos[k_join]).feet - cyc.p[k_join]
                 errors["foot_sites_m"] = float(np.max(np.linalg.norm(feet_full.T - feet_cycle, axis=1)))
         out[name] = errors
     return out

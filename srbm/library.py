@@ -230,3 +230,19 @@ def blend(a: Trajectory, b: Trajectory, s: float, parameters: dict | None = None
                 "qvel": (1 - s) * a.qvel + s * b.qvel, "qpos_quat": a.qpos_quat}
     return Trajectory(**lin, q=q, contact=a.contact, mode_index=a.mode_index, modes=a.modes, mass=a.mass,
                       inertia=a.inertia, gravity=a.gravity, meta=meta, **full)
+
+
+def load_configured(raw: str, setting: str, hint: str) -> "Library":
+    """The library a config setting names (a directory; relative: to the working directory, else
+    to the repository); a missing or unreadable one is a ConfigError naming ``setting``, with
+    ``hint`` (how to build it)."""
+    from srbm.errors import ConfigError
+
+    path = Path(str(raw))
+    if not path.is_absolute() and not path.exists():
+        path = Path(__file__).resolve().parents[1] / path
+    try:
+        return Library.load(path)
+    except FileProblem as exc:
+        raise ConfigError(f"{setting}: {exc} ({hint})") from None
+

@@ -95,3 +95,20 @@ def turn_libraries(reference_library, tmp_path_factory) -> dict[str, str]:
         assert proc.returncode == 0, proc.stderr[-3000:]
         out[side] = str(root / name)
     return out
+
+
+@pytest.fixture(scope="session")
+def speed_change_libraries(reference_library, tmp_path_factory) -> list[str]:
+    """Joined speed changes (conf/library/speed_changes.yaml) into 1.0 m/s from 1.5 and 2.0 m/s,
+    and into 2.0 m/s from 1.0 and 1.5 m/s, joined to the session's running library:
+    ``env.command.transitions``' directories."""
+    root = tmp_path_factory.mktemp("speed_changes")
+    out = []
+    for end, starts in (("1.0", "[1.5,2.0]"), ("2.0", "[1.0,1.5]")):
+        name = f"speed_change_to_{end}"
+        proc = run_cli("library=speed_changes", f"end_speed={end}", f"library.values={starts}",
+                       f"library.dir={root / name}", f"reference.dir={reference_library}", "output.recording=false",
+                       "output.plots=false", f"hydra.run.dir={root / ('job_' + name)}", timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        out.append(str(root / name))
+    return out

@@ -28,3 +28,16 @@ def compose(reward: str = "reference", randomization: str = "none", overrides=()
 
     return compose_config(["+robot=cassie", "+env=cassie", f"+reward={reward}", f"+randomization={randomization}",
                            *SYNTHETIC, *overrides], config_name=None)
+
+
+def splice_jump(ref_at, t):
+    """How much ``ref_at`` (times (1,) -> the env's reference outputs) jumps at episode time ``t``:
+    CoM (m), velocity (m/s), orientation (rad), each foot (m) and gait phase."""
+    import numpy as np
+
+    from srbm import rotations as quat
+
+    a, b = ref_at(np.array([t - 1e-7])), ref_at(np.array([t + 1e-7]))
+    return {"p": np.abs(a["p"] - b["p"]).max(), "v": np.abs(a["v"] - b["v"]).max(),
+            "q": float(quat.angle(a["q"], b["q"]).max()), "feet": np.abs(a["foot_pos"] - b["foot_pos"]).max(axis=-1)[0],
+            "phase": abs((b["phase"] - a["phase"] + 0.5) % 1.0 - 0.5)[0]}

@@ -18,6 +18,7 @@ import pytest
 import torch
 from conftest import REPO, cassie_xml, run_cli
 from env_fixtures import compose as env_compose
+from env_fixtures import splice_jump
 
 from srbm import rotations as quat
 from srbm.env import make_env
@@ -47,12 +48,6 @@ def _env(running, terms=None, speed=2.0, observation="paper_turn", num_envs=1, o
                     num_envs=num_envs, seed=1)
 
 
-def _jump(ref_at, t):
-    a, b = ref_at(np.array([t - 1e-7])), ref_at(np.array([t + 1e-7]))
-    return {"p": np.abs(a["p"] - b["p"]).max(), "v": np.abs(a["v"] - b["v"]).max(),
-            "q": float(quat.angle(a["q"], b["q"]).max()), "feet": np.abs(a["foot_pos"] - b["foot_pos"]).max(axis=-1)[0],
-            "phase": abs((b["phase"] - a["phase"] + 0.5) % 1.0 - 0.5)[0]}
-
 
 @pytest.mark.parametrize("angle", [90.0, -90.0])
 def test_the_spliced_reference_is_continuous_at_both_splices(running, angle):
@@ -63,10 +58,10 @@ def test_the_spliced_reference_is_continuous_at_both_splices(running, angle):
     log = env.turn_log[0][-1]
     run = env.references()[0]
     phi = 0.0 if angle > 0 else 0.5           # the lead foot's touch-down: left at 0, right at 0.5
-    seam = _jump(lambda t: {k: np.atleast_1d(v)[None] if np.ndim(v) < 2 else v[None]
+    seam = splice_jump(lambda t: {k: np.atleast_1d(v)[None] if np.ndim(v) < 2 else v[None]
                             for k, v in run.at(float(t[0])).items()}, (1.0 + phi) * run.period)
     for key in ("start", "end"):
-        jump = _jump(env.reference_at, log[key])
+        jump = splice_jump(env.reference_at, log[key])
         assert jump["p"] < TOL and jump["v"] < TOL and jump["phase"] < TOL, (key, jump)
         assert jump["q"] < seam["q"] + TOL, (key, jump, seam)
         assert np.all(jump["feet"] < seam["feet"] + TOL), (key, jump, seam)

@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
+from join_fixtures import SRBM_TOL, STATE, assert_joins, retargeted
 from srbm.errors import ConfigError
-from srbm.fullbody import RetargetConfig
 from srbm.gait_join import PARAMETERS, GaitJoin, RunningJoins, join_errors
 from srbm.library import Library
 from srbm.tasks.joins import join_at
@@ -38,13 +38,6 @@ from srbm.to.verify import failures
 SPEED = 1.0
 KNOTS = "maneuver.knots=8"
 STANCE = "maneuver.stance_duration=[0.354,0.404]"    # run_speeds' cadence at 1.0 m/s (its library.durations)
-STATE = ("height_m", "velocity_mps", "orientation_rad", "angular_velocity_radps", "feet_m")
-SRBM_TOL = 1e-6
-END_TOL = {"root_position_m": 2e-3, "root_orientation_rad": 1e-3, "joints_rad": 0.05, "foot_sites_m": 5e-3}
-
-
-def retargeted(retargeter, tr, initial_qpos=None):
-    return retargeter.run(tr, initial_qpos=initial_qpos).attach(tr)
 
 
 @pytest.fixture(scope="module")
@@ -74,15 +67,7 @@ def turn(request, compose, retargeter, cycle):
 def test_the_joins_match_the_running_reference(turn, cycle, retargeter):
     turn, angle, lead = turn
     errors = join_errors(turn, cycle, angle, lead, kinematics=retargeter.kin)
-    for end in ("start", "end"):
-        for name in STATE:
-            assert errors[end][name] <= SRBM_TOL, (end, name, errors[end])
-    start = errors["start"]
-    ik = RetargetConfig()
-    assert max(start["root_position_m"], start["root_orientation_rad"], start["joints_rad"]) <= ik.step_tol, start
-    assert start["foot_sites_m"] <= ik.foot_tol_m, start
-    for name, tol in END_TOL.items():
-        assert errors["end"][name] <= tol, (name, errors["end"])
+    assert_joins(errors)
     # the turn turned: 90° of heading and of velocity between its ends
     assert np.degrees(turn.yaw()[-1] - turn.yaw()[0]) == pytest.approx(angle, abs=0.5)
     assert np.dot(turn.v[0, :2], turn.v[-1, :2]) == pytest.approx(0.0, abs=1e-6)

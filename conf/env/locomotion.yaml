@@ -12,6 +12,7 @@ defaults:
   - /schema/env/locomotion@_here_
   - sim: fast
   - observation: paper          # the observation's terms (conf/env/observation/)
+  - command: ramp               # how a speed step is followed: ramp | speed_changes (conf/env/command/)
   - _self_
 
 name: ${oc.select:robot.model.name,cassie}   # the robot whose env this is (a conf/robot/<name>.yaml)

@@ -41,7 +41,9 @@ full-body Cassie state of the reference at that phase, ``standing`` the nominal 
 under the reference CoM, or a ``mixture``; with uniform joint and velocity noise. The commanded
 speed changes mid-episode when an ``interval`` event asks (``speed_step`` in a scenario,
 ``speed_changes`` in training): it then moves to the new goal at ``command.rate`` and the
-reference follows it, with the gait phase and the CoM path kept (:mod:`srbm.env.commands`).
+reference follows it, with the gait phase and the CoM path kept (:mod:`srbm.env.commands`); with
+``command.transitions`` the TO's joined speed change is spliced in instead
+(:mod:`srbm.env.speed_changes`).
 
 Termination (``terminated``, with ``"termination_reason"`` = index in
 :attr:`LocomotionEnv.termination_reasons`, 0 ``none``): the declared terms of the ``termination``
@@ -79,6 +81,7 @@ from srbm.env.start_states import START_STATES, reference_has_fullbody
 from srbm.env.terrain import Terrain
 from srbm.env.turns import TURN_REFERENCES, Segment, TurnCommands, TurnLibraries, lead_mode, lead_phase, place, rotate_xy
 from srbm.env.rewards import RewardManager
+from srbm.env.speed_changes import SpeedChangeLibraries
 from srbm.env.robot import RobotLayout, build_model, foot_site_point
 from srbm.env.schema import EnvConfig
 from srbm.errors import ConfigError
@@ -216,6 +219,13 @@ class LocomotionEnv(EnvBase):
         n = self.num_envs
         self.commands = SpeedCommands(n, rate=float(cfg.command.rate), quantum=float(cfg.command.quantum),
                                       speed_range=self.speed_range)
+        self.speed_changes = SpeedChangeLibraries(cfg.command.transitions)
+        if not float(cfg.command.transition_min) > 0:
+            raise ConfigError(f"env.command.transition_min={cfg.command.transition_min}: a speed change of at least "
+                              "a positive number of m/s")
+        self._changing = np.zeros(n, bool)   # from a speed change's request to its end (srbm.env.speed_changes)
+        self._change = [None] * n            # the change under way: (from, to, start, end) speeds (m/s) and times (s)
+        self.speed_change_log: list[list[dict]] = [[] for _ in range(n)]   # each accepted speed change
         self._speed = np.zeros(n)           # the speed of each robot's reference: the commanded speed told
         self._ref_offset = np.zeros((n, 3))  # the shift that keeps the CoM path across a reference switch
         self._ref_yaw = np.zeros(n)          # the rotation of the reference about z (its heading frame, after turns)
@@ -370,10 +380,11 @@ class LocomotionEnv(EnvBase):
         raw = out["phase"]
         out["segment_phase"] = raw
         turning = np.array([s is not None and s.angle != 0.0 for s in segs])
+        spliced = np.array([s is not None and s.spliced for s in segs])
         heading = yaw.copy()
         progress = np.where(turning, raw, 0.0)
-        if turning.any():
-            out["phase"] = np.where(turning, np.mod(phase0 + cycles * raw, 1.0), raw)
+        if spliced.any():
+            out["phase"] = np.where(spliced, np.mod(phase0 + cycles * raw, 1.0), raw)
             for i in np.flatnonzero(turning):
                 if segs[i].heading_only:        # running turned at once: the heading is its placement's
                     progress[i] = min(max((times[i] - segs[i].start) / segs[i].duration, 0.0), 1.0)
@@ -392,13 +403,68 @@ class LocomotionEnv(EnvBase):
 
     def _follow_commands(self) -> None:
         """Advance the commanded speeds by one step; switch the reference of every robot whose
-        reference speed changed (:mod:`srbm.env.commands`). A turning robot's command is frozen."""
+        reference speed changed (:mod:`srbm.env.commands`), or splice in a speed change
+        (:mod:`srbm.env.speed_changes`). A turning robot's command is frozen; a changing one's
+        follows its change."""
         step = self.sim.substeps * self.dt_sim
-        self.commands.advance(np.where(self._turning, 0.0, step))
+        if self.speed_changes:
+            for i in np.flatnonzero(self.commands.moving & ~self._turning & ~self._changing):
+                self.request_speed_change(int(i))
+        self.commands.advance(np.where(self._turning | self._changing, 0.0, step))
         for i in range(self.num_envs):
+            if self._changing[i]:
+                self._follow_change(i, float(self._time[i] + np.broadcast_to(step, self._time.shape)[i]))
+                continue
             speed = self.commands.reference_speed(i)
             if speed != self._speed[i] and not self._turning[i]:
                 self._switch_reference(i, speed)
+
+    # ------------------------------------------------------------------ speed changes (srbm.env.speed_changes)
+    def request_speed_change(self, i: int) -> bool:
+        """Splice the speed change towards robot ``i``'s goal in (:mod:`srbm.env.speed_changes`):
+        True when it is scheduled; False (the goal is ramped to) for a change below
+        ``env.command.transition_min`` or a speed outside the libraries' start speeds."""
+        v, goal = float(self._speed[i]), float(self.commands.goal[i])
+        end = self.speed_changes.nearest(goal)
+        if abs(end - v) <= float(self._command.transition_min) or not self.speed_changes.covers(end, v):
+            return False
+        change = self.speed_changes.reference(end, v)
+        run, yaw = self._refs[i], float(self._ref_yaw[i])
+        phi = float(np.asarray(lead_phase(run, change.traj)).reshape(-1)[0])
+        start, p_start = self._next_touch_down(i, phi)
+        start = float(start)
+        offset = p_start - quat.rotate_z(change.traj.p[0], yaw)
+        seg_change = Segment(ref=change, start=start, t0=-start, yaw=yaw, offset=offset, phase0=phi,
+                             cycles=len(change.traj.modes) / len(run.traj.modes), speed_change=True)
+        after = self._reference(end)
+        finish = start + float(change.period)
+        clock_after = (1.0 + phi) * after.period
+        p_end = quat.rotate_z(change.traj.p[-1], yaw) + offset
+        after_off = p_end - quat.rotate_z(after.com_position(clock_after), yaw)
+        seg_after = Segment(ref=after, start=finish, t0=clock_after - finish, yaw=yaw, offset=after_off,
+                            path=self._running_path(after, yaw, after_off))
+        self._pending[i] = [seg_change, seg_after]
+        self._changing[i] = True
+        self._change[i] = (v, end, start, finish)
+        self.speed_change_log[i].append({"requested": float(self._time[i]), "start": float(start),
+                                         "end": float(finish), "from": v, "to": end, "goal": goal})
+        return True
+
+    def _follow_change(self, i: int, t: float) -> None:
+        """The commanded speed of a changing robot at episode time ``t`` (the end of this policy
+        step, as the ramp's): its speed until the change starts, then linear to the end speed over it."""
+        v, end, start, finish = self._change[i]
+        s = min(max((t - start) / (finish - start), 0.0), 1.0)
+        self._speed[i] = v + (end - v) * s
+
+    def _finish_change(self, i: int) -> None:
+        """Robot ``i``'s change is over: it runs at the end speed, from where the goal (if it
+        differs) is ramped to."""
+        end = self._change[i][1]
+        self._speed[i] = end
+        self.commands.speed[i] = end
+        self._changing[i] = False
+        self._change[i] = None
 
     def _switch_reference(self, i: int, speed: float) -> None:
         """Robot ``i`` onto the reference at ``speed`` at its current time: the same loop and phase,
@@ -445,6 +511,8 @@ class LocomotionEnv(EnvBase):
         libs.check(angle)
         if self._turning[i]:
             return "turning"
+        if self._changing[i]:
+            return "changing speed"
         speed = float(self._speed[i])
         lo, hi = libs.speed_range(angle)
         if not lo - 1e-9 <= speed <= hi + 1e-9:
@@ -501,6 +569,8 @@ class LocomotionEnv(EnvBase):
         self._check_heading_angle(angle)
         if self._turning[i]:
             return "turning"
+        if self._changing[i]:
+            return "changing speed"
         speed, limits = float(self._speed[i]), self._turns_cfg.speed_range
         if limits is not None and not float(limits[0]) - 1e-9 <= speed <= float(limits[1]) + 1e-9:
             return "speed"
@@ -526,11 +596,13 @@ class LocomotionEnv(EnvBase):
                 self._refs[i], self._t0[i], self._ref_yaw[i] = seg.ref, seg.t0, seg.yaw
                 self._ref_offset[i] = seg.offset
                 self._phase0[i], self._cycles[i] = seg.phase0, seg.cycles
-                self._segment[i] = seg if seg.angle != 0.0 else None
+                self._segment[i] = seg if seg.spliced else None
                 if seg.path is not None:
                     self._path[i] = seg.path
-                if seg.angle == 0.0 and not pending:
+                if not seg.spliced and not pending:
                     self._turning[i] = False
+                    if self._changing[i]:
+                        self._finish_change(i)
 
     def _current_path(self, ref: dict[str, np.ndarray]) -> np.ndarray:
         """(N, 3) each robot's path; during a turn it turns with the turn reference's heading about
@@ -572,6 +644,9 @@ class LocomotionEnv(EnvBase):
         self._segment[i] = None
         self._pending[i] = []
         self._turning[i] = False
+        self._changing[i] = False
+        self._change[i] = None
+        self.speed_change_log[i] = []
         self.turns.reset(i)
         self.turn_log[i] = []
         self._path[i] = reference_path(ref)
@@ -621,7 +696,7 @@ class LocomotionEnv(EnvBase):
             for i in range(self.num_envs):
                 self.randomization.apply("interval", self.sim, i, self._rngs[i], t=float(self._time[i]),
                                          commands=self.commands, turns=self.turns)
-            if self.commands.moving.any():
+            if self.commands.moving.any() or self._changing.any():
                 self._follow_commands()
         targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action
         diverged = self.sim.step(targets)

@@ -94,6 +94,11 @@ class CommandConfig:
     # through the running references at the commanded speed rounded to `quantum`
     rate: float = 2.0                             # m/s² (3.0 -> 0.5 m/s in 1.25 s)
     quantum: float = 0.1                          # m/s (run_speeds' spacing: its entries)
+    # the TO's speed changes instead of the ramp (srbm/env/speed_changes.py): library directories
+    # of library=speed_changes, one per end speed (relative: to the working directory, else to the
+    # repository); []: off. Used for a goal more than transition_min m/s from the reference's speed
+    transitions: list[str] = field(default_factory=list)
+    transition_min: float = 0.25                  # m/s
 
 
 @dataclass

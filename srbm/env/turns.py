@@ -53,7 +53,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -61,8 +60,6 @@ import numpy as np
 from srbm import rotations as quat
 from srbm.env.events import EVENT_TERMS, step_length
 from srbm.errors import ConfigError
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -85,6 +82,12 @@ class Segment:
     path_heading0: float = 0.0              # turn: the path's heading at its start
     heading_only: bool = False              # a turn without a turn reference (env.turns.reference=heading)
     duration: float = 0.0                   # heading-only turn: how long it counts as a turn (s)
+    speed_change: bool = False              # a joined speed change (srbm.env.speed_changes)
+
+    @property
+    def spliced(self) -> bool:
+        """A turn or a speed change: a reference of its own, its phase mapped onto running's."""
+        return self.angle != 0.0 or self.speed_change
 
 
 def place(ref_out: dict[str, np.ndarray], yaw: np.ndarray, offset: np.ndarray) -> dict[str, np.ndarray]:
@@ -173,19 +176,13 @@ class TurnLibraries:
         self._key(angle)
 
     def _load(self, name: str):
-        from srbm.errors import FileProblem
-        from srbm.library import Library
+        from srbm.library import load_configured
 
         lib = self._libs.get(name)
         if lib is None:
-            path = Path(self.paths[name])
-            if not path.is_absolute() and not path.exists():
-                path = REPO / path
-            try:
-                lib = Library.load(path)
-            except FileProblem as exc:
-                raise ConfigError(f"env.turns.libraries.{name}: {exc} (the turn libraries: python -m srbm "
-                                  "library=joined_turn_speeds, library=joined_turn_right_speeds)") from None
+            lib = load_configured(self.paths[name], f"env.turns.libraries.{name}", "the turn libraries: python -m srbm "
+                                  "library=joined_turn_speeds, library=joined_turn_right_speeds")
+            path = lib.path
             if name in self._angles:
                 turned = self._turned_deg(lib)
                 if abs(turned - self._angles[name]) > 1.0:
@@ -291,10 +288,10 @@ def _plan(rng: np.random.Generator, count, window, angles) -> list[tuple[float, 
 
 def _ask_planned(turns: TurnCommands, i: int, t: float, dt: float) -> None:
     """Ask for robot ``i``'s planned turns that fall in this step; one refused because the robot
-    is still turning is asked for again at the next step."""
+    is still turning (or changing speed) is asked for again at the next step."""
     keep = []
     for when, angle in turns.planned[i]:
-        if when < t + dt and not turns.request(i, angle) and turns.last_refusal == "turning":
+        if when < t + dt and not turns.request(i, angle) and turns.last_refusal in ("turning", "changing speed"):
             keep.append((t + dt, angle))
         elif when >= t + dt:
             keep.append((when, angle))

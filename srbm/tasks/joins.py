@@ -5,6 +5,10 @@ come from the same library (srbm.gait_join)."""
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
 from omegaconf import DictConfig
 
 from srbm.gait_join import FEET, GaitJoin, RunningJoins
@@ -38,8 +42,30 @@ def join_at(joins: RunningJoins, speed: float, lead: int) -> GaitJoin:
         raise ConfigError(str(exc)) from None
 
 
-def join_point(cfg: DictConfig) -> tuple[float, int]:
-    """``(speed, lead foot)`` where a maneuver joins running: its (first) joined segment's."""
-    segment = joined_segments(cfg)[0]
-    defaults = SEGMENTS.get(segment["kind"]).Settings()
-    return float(segment.get("speed", defaults.speed)), FEET[segment.get("lead", defaults.lead)]
+@dataclass(frozen=True)
+class ManeuverJoin:
+    """The running states a joined maneuver's (first) joined segment meets: its NLP boundary
+    values (``join_*``, and a speed change's ``end_join_*``) and the full-body start (``qpos``)."""
+
+    values: dict[str, float]
+    qpos: np.ndarray | None
+
+    def parameters(self) -> dict[str, float]:
+        return dict(self.values)
+
+
+def maneuver_join(joins: RunningJoins, cfg: DictConfig, overrides: dict | None = None) -> ManeuverJoin:
+    """The joins of the maneuver's (first) joined segment, its settings updated by ``overrides``
+    (a library entry's swept value): at each speed its kind joins
+    (:meth:`srbm.to.maneuvers.joined_turn.JoinedTurn.joined_speeds`), a ConfigError outside the
+    running library's speeds."""
+    segment = dict(joined_segments(cfg)[0])
+    kind = SEGMENTS.get(segment["kind"])
+    settings = {**dataclasses.asdict(kind.Settings()), **segment, **(overrides or {})}
+    lead = FEET[settings["lead"]]
+    values, qpos = {}, None
+    for prefix, speed in kind.joined_speeds(settings).items():
+        join = join_at(joins, speed, lead)
+        values.update({prefix + name: v for name, v in join.parameters().items()})
+        qpos = join.qpos if prefix == "" else qpos
+    return ManeuverJoin(values, qpos)

@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from srbm.library_build import LibraryBuild, build_library, entry_durations, library_identity, sweep_values
 from srbm.tasks import TASKS, ConfigError
 from srbm.tasks.fullbody import FullBodyStep, fullbody_identity
-from srbm.tasks.joins import join_at, join_point, running_joins
+from srbm.tasks.joins import maneuver_join, running_joins
 from srbm.tasks.maneuver_config import build_problem
 
 IDENTITY_GROUPS = ("maneuver", "library", "constraints", "robot", "objective")   # what library_identity reads
@@ -42,14 +42,13 @@ def identity(cfg: DictConfig, values, joins=None) -> dict:
 
 
 def entry_joins(cfg: DictConfig, parameter: str, values):
-    """``value -> GaitJoin`` for a joined maneuver's entries (None for one that joins nothing): the
-    running state at the entry's speed (the swept value, or the maneuver's speed), every value
-    checked against the running library before any solve."""
+    """``value -> ManeuverJoin`` for a joined maneuver's entries (None for one that joins nothing):
+    the running states at the entry's speeds (from the swept value and the maneuver's settings),
+    every value checked against the running library before any solve."""
     joins = running_joins(cfg)
     if joins is None:
         return None, None
-    speed, lead = join_point(cfg)
-    at = {float(v): join_at(joins, v if parameter == "speed" else speed, lead) for v in values}
+    at = {float(v): maneuver_join(joins, cfg, {parameter: float(v)}) for v in values}
     return joins, lambda value: at[float(value)]
 
 

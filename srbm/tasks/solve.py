@@ -13,7 +13,7 @@ from srbm.errors import Infeasible, NotConverged
 from srbm.io import atomic_write_json
 from srbm.tasks import TASKS
 from srbm.tasks.fullbody import FullBodyStep
-from srbm.tasks.joins import join_at, join_point, running_joins
+from srbm.tasks.joins import maneuver_join, running_joins
 from srbm.tasks.maneuver_config import build_problem
 from srbm.to.verify import verify, worst_violation
 
@@ -111,8 +111,8 @@ def format_summary(summary: dict) -> str:
 def solve_task(cfg: DictConfig, out_dir: Path) -> dict:
     problem = build_problem(cfg)
     step = FullBodyStep(cfg)   # the model first: a missing one must not cost a finished solve
-    joins = running_joins(cfg)   # a joined turn: the running state it starts and ends in
-    join = join_at(joins, *join_point(cfg)) if joins is not None else None
+    joins = running_joins(cfg)   # a joined turn or speed change: the running states it starts and ends in
+    join = maneuver_join(joins, cfg) if joins is not None else None
     result = problem.solve(join.parameters() if join is not None else None)
     checks = verify(result.trajectory) if cfg.output.verify else {}
     reason = failure_reason(result, checks)

@@ -209,7 +209,7 @@ class ManeuverProblem:
         """Solve at parameter ``overrides`` with mode ``durations`` bounds (see :meth:`duration_bounds`),
         warm-started from ``warm`` (``x``, ``lam_g``, ``lam_x`` of a neighbour) or cold."""
         pvec = self.parameter_vector(overrides)
-        bounds = self.duration_bounds(durations)
+        bounds = self.maneuver.stance_bounds(self.duration_bounds(durations), self.parameter_dict(pvec))
         lbx, ubx = self.variable_bounds(bounds)
         args = {"p": pvec, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
         if warm is not None:

@@ -113,6 +113,11 @@ class Segment:
     def next_foot(self) -> int:
         return self.first_foot
 
+    def duration_bounds(self, params: dict[str, float], bounds: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        """Its modes' (min, max) durations at the parameter values ``params`` (numbers): ``bounds``,
+        the config's, unless a kind sets them from its parameters (a speed change's cadence)."""
+        return bounds
+
     def footholds_before(self, params: dict[str, float], h0: float, p_first) -> list:
         """[left, right]: the ground point ((3,), world frame) where a foot in the air at the
         segment's first knot lifted off, given the CoM there; None where unknown (here: both)."""

@@ -34,6 +34,16 @@ class CompiledManeuver:
     def segment_params(self, seg: Segment, source: dict) -> dict:
         return {p: source[f"{seg.index}.{p}"] for p in (*seg.parameters, *seg.boundary_parameters)}
 
+    def stance_bounds(self, bounds: list[tuple[float, float]], source: dict) -> list[tuple[float, float]]:
+        """Per-mode duration bounds after each segment's own at the parameter values ``source``
+        (:meth:`srbm.to.maneuvers.base.Segment.duration_bounds`; most keep them)."""
+        out = list(bounds)
+        for seg, modes in zip(self.segments, self.mode_ranges):
+            own = seg.duration_bounds(self.segment_params(seg, source), [out[m] for m in modes])
+            for m, b in zip(modes, own):
+                out[m] = b
+        return out
+
     def headings(self, source: dict) -> tuple[list, list]:
         """Per-mode nominal headings and per-segment start headings (floats or SX)."""
         per_mode, starts, h = [], [], 0.0

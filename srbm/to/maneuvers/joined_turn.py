@@ -52,10 +52,11 @@ def _turned(h, xy):
 
 
 class _Join:
-    """The join's NLP parameters by field (srbm.gait_join's table)."""
+    """The join's NLP parameters by field (srbm.gait_join's table); ``prefix`` selects a second
+    join's (``end_``: the state a speed change ends in, srbm/to/maneuvers/joined_speed_change.py)."""
 
-    def __init__(self, params) -> None:
-        x = [params[name] for name in PARAMETERS]
+    def __init__(self, params, prefix: str = "") -> None:
+        x = [params[prefix + name] for name in PARAMETERS]
         self.z, self.q, self.v, self.w = x[0], ca.vertcat(*x[1:5]), ca.vertcat(*x[5:8]), ca.vertcat(*x[8:11])
         self.lead, self.trail, self.trail_yaw = ca.vertcat(*x[11:13]), ca.vertcat(*x[13:15]), x[15]
 
@@ -67,6 +68,7 @@ class JoinedTurn(Turn):
     kind_name = "joined_turn"
     parameters = ("speed", "angle")
     boundary_parameters = PARAMETERS
+    end_parameter_prefix = ""               # the end join's parameters: the start's
 
     @dataclass
     class Settings:
@@ -100,6 +102,11 @@ class JoinedTurn(Turn):
             raise ValueError(f"joined_turn: steps={steps} must be even (>= 2): the turn starts at the lead "
                              "foot's touch-down and hands back to running at its next one")
 
+    @staticmethod
+    def joined_speeds(settings) -> dict[str, float]:
+        """The running speed of each join (by its parameters' prefix): a turn starts and ends in one."""
+        return {"": float(settings["speed"])}
+
     def headings(self, params, h0) -> list:
         steps = int(self.opt("steps"))
         return [h0 + deg(params["angle"]) * i / (steps - 1) for i in range(steps)]
@@ -108,19 +115,29 @@ class JoinedTurn(Turn):
         first_mv, last_mv = nlp.vars[ms[0]], nlp.vars[ms[-1]]
         N = nlp.knots - 1
         h1 = self.end_heading(params, h0)
-        join, tag = _Join(params), f"joined_turn[{self.index}]"
+        start, end, tag = self.start_join(params), self.end_join(params), f"{self.kind}[{self.index}]"
         if first:   # the lead foot's stance first, placed as running places it
-            self._join_state(nlp, f"{tag}.start", first_mv, 0, join, h0)
-            nlp.add_equal(f"{tag}.start_foot", first_mv.foot(0)[:2] - first_mv.get("p", 0)[:2], _turned(h0, join.lead))
-        self._join_state(nlp, f"{tag}.end", last_mv, N, join, h1)
+            self._join_state(nlp, f"{tag}.start", first_mv, 0, start, h0)
+            nlp.add_equal(f"{tag}.start_foot", first_mv.foot(0)[:2] - first_mv.get("p", 0)[:2], _turned(h0, start.lead))
+        self._join_state(nlp, f"{tag}.end", last_mv, N, end, h1)
         # the trail foot's stance last, lifting off where running lifts it off
-        nlp.add_equal(f"{tag}.end_foot", last_mv.foot(0)[:2] - last_mv.get("p", N)[:2], _turned(h1, join.trail))
+        nlp.add_equal(f"{tag}.end_foot", last_mv.foot(0)[:2] - last_mv.get("p", N)[:2], _turned(h1, end.trail))
         # the last stance is a running step: at its touch-down the body's x axis points along
         # h1 + trail_yaw (its ground projection has no component across that direction)
         axis = quat.rotation_matrix(last_mv.get("q", 0))[:2, 0]
-        h_td = h1 + join.trail_yaw
+        h_td = h1 + end.trail_yaw
         nlp.add_equal(f"{tag}.last_touchdown_yaw", -ca.sin(h_td) * axis[0] + ca.cos(h_td) * axis[1])
         self.constrain_height_band(nlp, ms)
+
+    @staticmethod
+    def start_join(params) -> _Join:
+        """The running state the segment starts in."""
+        return _Join(params)
+
+    @staticmethod
+    def end_join(params) -> _Join:
+        """The running state it ends in (a turn's: the start's, turned)."""
+        return _Join(params)
 
     @staticmethod
     def _join_state(nlp, name, mv, k, join: _Join, h) -> None:
@@ -144,7 +161,8 @@ class JoinedTurn(Turn):
 
     def footholds_after(self, params, h0, p_last) -> list:
         # the lead foot lands at the last knot where running's next stance of it is
-        xy = rotations.planar(float(self.end_heading(params, h0))) @ [params["join_lead_x"], params["join_lead_y"]]
+        p = self.end_parameter_prefix
+        xy = rotations.planar(float(self.end_heading(params, h0))) @ [params[p + "join_lead_x"], params[p + "join_lead_y"]]
         out = [None, None]
         out[self.lead] = [p_last[0] + xy[0], p_last[1] + xy[1], 0.0]
         return out

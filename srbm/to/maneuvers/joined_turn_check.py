@@ -25,23 +25,26 @@ def _state(tr, k: int, join: GaitJoin, heading: float, tag: str) -> dict[str, fl
 class JoinedTurnCheck(TurnCheck):
     """The turn's mode count and end heading; its ends checked against the join."""
 
+    end_prefix = ""        # the end join's parameters: the start's (a speed change's: END_PREFIX)
+
     @staticmethod
     def check(tr, part) -> dict[str, float]:
         seg, h0, tag = part.settings, part.heading, part.tag
         first, last = part.first_knot, part.last_knot
-        h1 = JoinedTurnCheck.end_heading(seg, h0)
+        check = MANEUVER_CHECKS.get(seg["kind"])
+        h1 = check.end_heading(seg, h0)
         lead = FEET[seg["lead"]]
-        join = GaitJoin.from_parameters(seg, lead)
+        start, end = GaitJoin.from_parameters(seg, lead), GaitJoin.from_parameters(seg, lead, check.end_prefix)
         out = {}
         if part.first:    # the lead foot's stance first, where running places it
-            out.update(_state(tr, first, join, h0, f"{tag}.start"))
-            out[f"{tag}.start_foot"] = abs_max(tr.foot_pos[first, lead, :2] - tr.p[first, :2] - join.foot("lead", h0))
+            out.update(_state(tr, first, start, h0, f"{tag}.start"))
+            out[f"{tag}.start_foot"] = abs_max(tr.foot_pos[first, lead, :2] - tr.p[first, :2] - start.foot("lead", h0))
             out[f"{tag}.lead_foot"] = float(not tr.contact[first, lead])
-        out.update(_state(tr, last, join, h1, f"{tag}.end"))
-        out[f"{tag}.end_foot"] = abs_max(tr.foot_pos[last, 1 - lead, :2] - tr.p[last, :2] - join.foot("trail", h1))
+        out.update(_state(tr, last, end, h1, f"{tag}.end"))
+        out[f"{tag}.end_foot"] = abs_max(tr.foot_pos[last, 1 - lead, :2] - tr.p[last, :2] - end.foot("trail", h1))
         touchdown = part.slices[-1].start         # the last stance's first knot: yaw h1 + trail_yaw
         axis = rotations.to_matrix(tr.q[touchdown])[:2, 0]
-        h_td = h1 + join.trail_yaw
+        h_td = h1 + end.trail_yaw
         out[f"{tag}.last_touchdown_yaw"] = abs(-math.sin(h_td) * axis[0] + math.cos(h_td) * axis[1])
         out.update(height_band(tr, part))
         return out
