@@ -132,3 +132,35 @@ def test_bad_transition_libraries_are_config_errors(running, reference_library, 
         _env(running, [str(reference_library)])
     with pytest.raises(ConfigError, match="transition_min"):
         _env(running, [], overrides=["env.command.transition_min=0"])
+
+
+def test_a_preview_moves_the_references_as_the_simulated_steps_do(running, speed_change_libraries):
+    """LocomotionEnv.preview_step (srbm/bench/speed_step.py's) advances the command stream and
+    the references alone: the same references as simulated steps under the same request."""
+    stepped, previewed = _env(running, speed_change_libraries, STEP), _env(running, speed_change_libraries)
+    stepped.reset()
+    previewed.reset()
+    for k in range(70):
+        if k == 20:                               # STEP's time, 0.5 s (the event fires a rounding earlier)
+            previewed.commands.request(0, 1.0)
+        stepped.step_arrays(np.zeros((1, 10)))
+        previewed.preview_step()
+        a, b = stepped.reference_at(), previewed.reference_at()
+        np.testing.assert_allclose(a["p"], b["p"], atol=1e-12)
+        assert float(stepped._speed[0]) == float(previewed._speed[0])
+    schedule = [{k: v for k, v in e.items() if k != "requested"} for e in previewed.speed_change_log[0]]
+    assert schedule and schedule == [{k: v for k, v in e.items() if k != "requested"} for e in stepped.speed_change_log[0]]
+
+
+def test_the_speed_step_plot_draws_both_command_modes(running, speed_change_libraries, tmp_path):
+    from srbm.viz.speed_step_plot import plot, reference_trace
+
+    traces = {"ramp": reference_trace(_env(running, []), 1.0, 0.5, 2.5),
+              "speed_changes": reference_trace(_env(running, speed_change_libraries), 1.0, 0.5, 2.5)}
+    for mode, tr in traces.items():
+        assert tr["told"][0] == 2.0 and tr["told"][-1] == pytest.approx(1.0), mode
+        assert abs(tr["vx"][-20:].mean() - 1.0) < 0.1, mode
+    # the speed change lands a braking foot further ahead of the CoM than the ramp's steady steps
+    assert traces["speed_changes"]["foot_dx"].max() > traces["ramp"]["foot_dx"].max() + 0.05
+    out = plot(traces, 2.0, 1.0, 0.5, tmp_path / "step.png")
+    assert out.is_file() and out.stat().st_size > 10_000

@@ -18,16 +18,18 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
 from srbm.config import register_configs
-from srbm.env.schema import EnvConfig, SimConfig
+from srbm.env.schema import CommandConfig, EnvConfig, SimConfig
 
 REPO = Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
 YAMLS = sorted(CONF.rglob("*.yaml"))
 
 # YAMLs that are typed without a `/schema/...` entry of their own: the group's package is a typed
-# field of another schema (conf/env/sim/<name>.yaml is merged into env.sim, an EnvConfig.sim).
-TYPED_BY_PACKAGE = {"env/sim": SimConfig}
+# field of another schema (conf/env/sim/<name>.yaml is merged into env.sim, an EnvConfig.sim;
+# conf/env/command/<name>.yaml into env.command).
+TYPED_BY_PACKAGE = {"env/sim": SimConfig, "env/command": CommandConfig}
 assert typing.get_type_hints(EnvConfig)["sim"] is SimConfig
+assert typing.get_type_hints(EnvConfig)["command"] is CommandConfig
 # ... unless its `# @package` header puts it elsewhere (conf/env/sim/jiminy.yaml: the whole env)
 TYPED_BY_HEADER = {"env": EnvConfig}
 

@@ -725,6 +725,15 @@ class LocomotionEnv(EnvBase):
         }
         return out
 
+    def preview_step(self) -> None:
+        """One policy step of the command stream and the references alone, without the
+        simulation, the events or the rewards: where the references go under the requests made
+        through :attr:`commands` and :meth:`request_turn` (plots, srbm/bench/speed_step.py)."""
+        if self.commands.moving.any() or self._changing.any():
+            self._follow_commands()
+        self._time += self.sim.substeps * self.dt_sim
+        self._promote_segments()
+
     # ------------------------------------------------------------------ pieces
     def _state(self, action: np.ndarray, prev_action: np.ndarray) -> StepState:
         state = self.sim.read()
