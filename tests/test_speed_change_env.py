@@ -164,3 +164,20 @@ def test_the_speed_step_plot_draws_both_command_modes(running, speed_change_libr
     assert traces["speed_changes"]["foot_dx"].max() > traces["ramp"]["foot_dx"].max() + 0.05
     out = plot(traces, 2.0, 1.0, 0.5, tmp_path / "step.png")
     assert out.is_file() and out.stat().st_size > 10_000
+
+
+def test_a_change_never_overshoots_the_goal(running, speed_change_libraries):
+    """Ends at 1.0 and 2.0 m/s: from 2.0 no end speed lies on the way to a goal of 1.3, so it is
+    ramped (the nearest end, 1.0, would overshoot it); a goal of 0.9 takes the change to 1.0."""
+    from srbm.env.speed_changes import SpeedChangeLibraries
+
+    libs = SpeedChangeLibraries(speed_change_libraries)
+    assert libs.end_speeds == [1.0, 2.0]
+    assert libs.toward(2.0, 1.3) is None and libs.toward(2.0, 0.9) == 1.0 and libs.toward(1.0, 2.4) == 2.0
+    assert libs.toward(1.5, 1.2) is None and libs.toward(1.5, 1.0) == 1.0
+    env = _env(running, speed_change_libraries)
+    _run(env, 1)
+    env.commands.request(0, 1.3)
+    assert not env.request_speed_change(0)
+    env.commands.request(0, 0.9)
+    assert env.request_speed_change(0) and env.speed_change_log[0][-1]["to"] == 1.0

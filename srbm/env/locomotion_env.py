@@ -422,11 +422,12 @@ class LocomotionEnv(EnvBase):
     # ------------------------------------------------------------------ speed changes (srbm.env.speed_changes)
     def request_speed_change(self, i: int) -> bool:
         """Splice the speed change towards robot ``i``'s goal in (:mod:`srbm.env.speed_changes`):
-        True when it is scheduled; False (the goal is ramped to) for a change below
-        ``env.command.transition_min`` or a speed outside the libraries' start speeds."""
+        True when it is scheduled; False (the goal is ramped to) for a change of
+        ``env.command.transition_min`` or less, a goal with no end speed on the way to it, or a speed
+        outside the libraries' start speeds."""
         v, goal = float(self._speed[i]), float(self.commands.goal[i])
-        end = self.speed_changes.nearest(goal)
-        if abs(end - v) <= float(self._command.transition_min) or not self.speed_changes.covers(end, v):
+        end = self.speed_changes.toward(v, goal)
+        if end is None or abs(end - v) <= float(self._command.transition_min) or not self.speed_changes.covers(end, v):
             return False
         change = self.speed_changes.reference(end, v)
         run, yaw = self._refs[i], float(self._ref_yaw[i])

@@ -7,19 +7,20 @@ rounded speed (srbm/env/commands.py): its feet always stand where steady running
 ``env.command.transitions``, a list of libraries of ``library=speed_changes`` (each one end
 speed, entries over the start speed: srbm/to/maneuvers/joined_speed_change.py), a robot whose goal
 moves by more than ``env.command.transition_min`` m/s from its reference's speed gets the speed
-change the TO solved instead (:meth:`srbm.env.locomotion_env.LocomotionEnv.request_speed_change`):
+change the TO solved instead (:meth:`srbm.env.locomotion_env.LocomotionEnv.request_speed_change`),
+into the end speed nearest the goal on the way to it (never past it):
 
 1. running continues until the lead foot's next touch-down (the phase the change starts at);
-2. the change into the library's end speed nearest the goal (the blend of its entries around the
-   robot's speed, placed on the running reference's CoM and heading), 4 stances, about 1 s;
+2. the change into that end speed (the blend of its library's entries around the robot's speed,
+   placed on the running reference's CoM and heading), 4 stances, 1.3-1.6 s;
 3. running at that end speed, at the phase the change left; what is left to the goal (less than
-   half the end speeds' spacing) is ramped as without transitions.
+   the end speeds' spacing) is ramped as without transitions.
 
 The commanded speed the robot is told moves linearly from its speed to the end speed over the
 change (held until it starts), so the command and the reference agree. A robot changing speed
 takes no turn and no other speed change until it is done (a turn asked for meanwhile waits, as
-one asked for during a turn). A speed outside a library's start speeds, or a change smaller than
-``transition_min``, is ramped as without transitions.
+one asked for during a turn). A speed outside a library's start speeds, a goal with no end speed
+on the way to it, or a change of ``transition_min`` or less is ramped as without transitions.
 """
 
 from __future__ import annotations
@@ -56,9 +57,12 @@ class SpeedChangeLibraries:
     def end_speeds(self) -> list[float]:
         return sorted(self.by_end)
 
-    def nearest(self, goal: float) -> float:
-        """The end speed nearest ``goal``."""
-        return min(self.by_end, key=lambda end: (abs(end - float(goal)), end))
+    def toward(self, speed: float, goal: float) -> float | None:
+        """The end speed nearest ``goal`` among those from ``speed`` up to ``goal`` (a change never
+        overshoots the goal, to be ramped back); None when none lies past ``speed`` on the way."""
+        lo, hi = sorted((float(speed), float(goal)))
+        ends = [end for end in self.by_end if lo - 1e-9 <= end <= hi + 1e-9 and abs(end - float(speed)) > 1e-9]
+        return min(ends, key=lambda end: abs(end - float(goal))) if ends else None
 
     def covers(self, end: float, speed: float) -> bool:
         lo, hi = self.by_end[end].speed_range
