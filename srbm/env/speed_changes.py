@@ -17,7 +17,9 @@ into the end speed nearest the goal on the way to it (never past it):
    the end speeds' spacing) is ramped as without transitions.
 
 The commanded speed the robot is told moves linearly from its speed to the end speed over the
-change (held until it starts), so the command and the reference agree. A robot changing speed
+change (held until it starts), so it starts and ends with the reference; in between it runs up
+to 0.5 m/s ahead of the reference's CoM while the change's first stance holds its speed
+(docs/robustness.md, the plot of srbm/bench/speed_step.py). A robot changing speed
 takes no turn and no other speed change until it is done (a turn asked for meanwhile waits, as
 one asked for during a turn). A speed outside a library's start speeds, a goal with no end speed
 on the way to it, or a change of ``transition_min`` or less is ramped as without transitions.

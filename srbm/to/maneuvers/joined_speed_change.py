@@ -44,7 +44,8 @@ class JoinedSpeedChange(JoinedTurn):
         # single stances, even (the lead foot's first, the other's last, as a joined turn's).
         # Measured (Cassie, 3.0 <-> 0.5 m/s): 2 have no solution even for 3.0 -> 2.5 (the first
         # stance stands where running at the start speed puts it, the second lifts off where running
-        # at the end speed lifts it off); 4 take 3.0 -> 0.5 in 1.0 s, feasible on the full body
+        # at the end speed lifts it off); 4 take 3.0 -> 0.5 in 1.0 s at 0.25 s stances and in 1.27 s
+        # at the running cadence (conf/library/speed_changes.yaml), feasible on the full body
         steps: int = 4
         lead: str = "left"                  # the foot whose touch-down it starts and ends at
         # s; with the default objective every stance sits on the lower bound
