@@ -245,4 +245,3 @@ def load_configured(raw: str, setting: str, hint: str) -> "Library":
         return Library.load(path)
     except FileProblem as exc:
         raise ConfigError(f"{setting}: {exc} ({hint})") from None
-

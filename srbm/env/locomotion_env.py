@@ -431,7 +431,7 @@ class LocomotionEnv(EnvBase):
             return False
         change = self.speed_changes.reference(end, v)
         run, yaw = self._refs[i], float(self._ref_yaw[i])
-        phi = float(np.asarray(lead_phase(run, change.traj)).reshape(-1)[0])
+        phi = lead_phase(run, change.traj)
         start, p_start = self._next_touch_down(i, phi)
         start = float(start)
         offset = p_start - quat.rotate_z(change.traj.p[0], yaw)

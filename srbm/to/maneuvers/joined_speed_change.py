@@ -25,7 +25,7 @@ import numpy as np
 
 from srbm.gait_join import END_PARAMETERS, END_PREFIX, PARAMETERS
 from srbm.to.maneuvers.base import SEGMENTS, ModeGuess
-from srbm.to.maneuvers.joined_turn import JoinedTurn, _Join
+from srbm.to.maneuvers.joined_turn import JoinedTurn
 
 
 @SEGMENTS.register("joined_speed_change")
@@ -84,10 +84,6 @@ class JoinedSpeedChange(JoinedTurn):
 
     def end_heading(self, params, h0):
         return h0
-
-    @staticmethod
-    def end_join(params) -> _Join:
-        return _Join(params, END_PREFIX)
 
     def constrain(self, nlp, ms, params, h0, first) -> None:
         super().constrain(nlp, ms, params, h0, first)

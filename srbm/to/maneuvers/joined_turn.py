@@ -68,7 +68,7 @@ class JoinedTurn(Turn):
     kind_name = "joined_turn"
     parameters = ("speed", "angle")
     boundary_parameters = PARAMETERS
-    end_parameter_prefix = ""               # the end join's parameters: the start's
+    end_parameter_prefix = ""               # the end join's parameters: the start's (turned)
 
     @dataclass
     class Settings:
@@ -115,7 +115,8 @@ class JoinedTurn(Turn):
         first_mv, last_mv = nlp.vars[ms[0]], nlp.vars[ms[-1]]
         N = nlp.knots - 1
         h1 = self.end_heading(params, h0)
-        start, end, tag = self.start_join(params), self.end_join(params), f"{self.kind}[{self.index}]"
+        start, end = _Join(params), _Join(params, self.end_parameter_prefix)
+        tag = f"{self.kind}[{self.index}]"
         if first:   # the lead foot's stance first, placed as running places it
             self._join_state(nlp, f"{tag}.start", first_mv, 0, start, h0)
             nlp.add_equal(f"{tag}.start_foot", first_mv.foot(0)[:2] - first_mv.get("p", 0)[:2], _turned(h0, start.lead))
@@ -128,16 +129,6 @@ class JoinedTurn(Turn):
         h_td = h1 + end.trail_yaw
         nlp.add_equal(f"{tag}.last_touchdown_yaw", -ca.sin(h_td) * axis[0] + ca.cos(h_td) * axis[1])
         self.constrain_height_band(nlp, ms)
-
-    @staticmethod
-    def start_join(params) -> _Join:
-        """The running state the segment starts in."""
-        return _Join(params)
-
-    @staticmethod
-    def end_join(params) -> _Join:
-        """The running state it ends in (a turn's: the start's, turned)."""
-        return _Join(params)
 
     @staticmethod
     def _join_state(nlp, name, mv, k, join: _Join, h) -> None:
