@@ -43,3 +43,16 @@ def test_cli_on_the_published_policy(tmp_path, reference_library):
     # the SRBM's forces were solved inside the cone mu = 0.6; the robot's floor has friction 1.0
     assert cell["reference"]["max"] <= 0.6 + 1e-6
     assert cell["robot"]["max"] <= 1.0 + 0.05
+
+
+def test_bad_input_is_one_line(reference_library, capsys):
+    import pytest
+
+    for args in (["policies/run_robust.pt", "env/sim=nope"],
+                 ["policies/run_robust.pt", f"reference.dir={reference_library}", "--speeds", "9.0"],
+                 ["policies/not_there.pt", f"reference.dir={reference_library}"]):
+        with pytest.raises(SystemExit) as exc:
+            fd.main(args)
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith("friction_demand: ") and len(err.strip().splitlines()) == 1, err

@@ -24,7 +24,6 @@ MuJoCo step's, not an average over the step), so the statistics sample the stanc
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
@@ -59,52 +58,29 @@ def stance_ratios(force: np.ndarray, stance: np.ndarray, min_force: float) -> np
 def measure(checkpoint: str, speeds: list[float], friction: float, episodes: int, steps: int, seed: int,
             min_force: float, overrides: list[str]) -> dict:
     """Every speed's robot and reference samples (see the module docstring)."""
-    import torch
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
+    from srbm.bench.policy_episodes import PolicyEpisodes
 
-    from srbm.config import compose
-    from srbm.env.rollout import run_first_episodes
-    from srbm.rl.checkpoint import load_checkpoint, resolve_checkpoint
-    from srbm.rl.collector import env_factory
-    from srbm.rl.eval_episodes import episode_env_configs
-    from srbm.rl.evaluate import policy_env_config, policy_models
-    from srbm.tasks.rl_config import rl_provider, rl_run
-
-    cfg = compose(["env/sim=paper", *overrides,
-                   f"randomization.terms.ground_friction.params.range=[{friction},{friction}]"])
-    run = rl_run(cfg)
-    provider = rl_provider(cfg, run)
-    path = resolve_checkpoint(checkpoint)
-    state = load_checkpoint(path)
-    models = policy_models(state)
-    env_base = policy_env_config(run.env, state)
-    out = {"checkpoint": str(checkpoint), "env_steps": int(state["env_steps"]), "friction": float(friction),
+    policy = PolicyEpisodes(checkpoint, [*overrides,
+                                         f"randomization.terms.ground_friction.params.range=[{friction},{friction}]"])
+    out = {"checkpoint": str(checkpoint), "env_steps": policy.env_steps, "friction": float(friction),
            "min_force": float(min_force), "episodes": int(episodes), "steps": int(steps), "speeds": {}}
     for speed in speeds:
-        env = env_factory(episode_env_configs(env_base, speed), state["reward"], run.randomization, provider,
-                          run.mjcf, state["model_config"], termination_cfg=run.termination)(
-            num_envs=int(episodes), seed=int(seed), seed_torch=False)
         robot, touchdown, reference = [], [], []
         loaded_before = np.zeros((int(episodes), 2), dtype=bool)
-        try:
-            base = env.base_env
 
-            def sample(alive: np.ndarray) -> None:
-                s = base.last_state
-                loaded = s.foot_grf[..., 2] > float(min_force)
-                first = loaded & ~loaded_before          # a stance's first sample: touched down in the last step
-                loaded_before[:] = loaded
-                grf = s.foot_grf[alive]
-                robot.append(stance_ratios(grf, ~first[alive], min_force))
-                touchdown.append(stance_ratios(grf, first[alive], min_force))
-                ref_force = np.asarray(s.ref["foot_force"])[alive]
-                ref_contact = np.asarray(s.ref["contact"])[alive] > 0.5
-                reference.append(stance_ratios(ref_force, ref_contact, min_force))
+        def sample(base, alive: np.ndarray) -> None:
+            s = base.last_state
+            loaded = s.foot_grf[..., 2] > float(min_force)
+            first = loaded & ~loaded_before          # a stance's first sample: touched down in the last step
+            loaded_before[:] = loaded
+            grf = s.foot_grf[alive]
+            robot.append(stance_ratios(grf, ~first[alive], min_force))
+            touchdown.append(stance_ratios(grf, first[alive], min_force))
+            ref_force = np.asarray(s.ref["foot_force"])[alive]
+            ref_contact = np.asarray(s.ref["contact"])[alive] > 0.5
+            reference.append(stance_ratios(ref_force, ref_contact, min_force))
 
-            with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-                first = run_first_episodes(env, models.collect_policy, int(steps), sample, base.termination_reasons)
-        finally:
-            env.close()
+        first = policy.run_episodes(speed, episodes, steps, seed, sample)
         out["speeds"][f"{speed:g}"] = {
             "robot": np.concatenate(robot + touchdown) if robot else np.zeros(0),
             "robot_touchdown": np.concatenate(touchdown) if touchdown else np.zeros(0),
@@ -181,35 +157,20 @@ def _speeds(text: str) -> list[float]:
 
 
 def main(argv=None) -> int:
+    from srbm.bench.policy_episodes import add_arguments, check_arguments, run_main
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint", help="a policy file, checkpoint.pt or training run directory")
-    ap.add_argument("overrides", nargs="*", help="the app's overrides (env/sim=..., termination=...)")
+    add_arguments(ap, episodes=10)
     ap.add_argument("--speeds", type=_speeds, default=[1.0, 2.0, 3.0], help="commanded speeds, m/s")
     ap.add_argument("--friction", type=float, default=1.0, help="the floor's friction in every episode")
     ap.add_argument("--floor", type=float, default=0.25, help="the friction the shares above are counted against")
-    ap.add_argument("--min-force", type=float, default=50.0, help="N: a foot carrying less is not in stance")
-    ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--steps", type=int, default=250)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, help="write the statistics as JSON")
-    ap.add_argument("--plot", type=Path, help="draw the distributions (PNG)")
     a = ap.parse_args(argv)
-    if not a.friction > 0 or not a.floor > 0 or a.min_force < 0 or a.episodes < 1 or a.steps < 1:
-        ap.error("--friction and --floor must be > 0, --min-force >= 0, --episodes and --steps >= 1")
-    from srbm.errors import ConfigError
-    from srbm.io import atomic_write_json
-
-    try:
-        measured = measure(a.checkpoint, a.speeds, a.friction, a.episodes, a.steps, a.seed, a.min_force, a.overrides)
-    except ConfigError as exc:
-        ap.exit(2, f"friction_demand: {exc}\n")
-    result = summary(measured, a.floor)
-    print(table(result))
-    if a.out:
-        atomic_write_json(a.out, result)
-    if a.plot:
-        print(plot(measured, a.floor, a.plot))
-    return 0
+    check_arguments(ap, a)
+    if not a.friction > 0 or not a.floor > 0:
+        ap.error("--friction and --floor must be > 0")
+    return run_main(ap, a, lambda: measure(a.checkpoint, a.speeds, a.friction, a.episodes, a.steps, a.seed,
+                                           a.min_force, a.overrides),
+                    lambda m: summary(m, a.floor), table, lambda m, path: plot(m, a.floor, path), "friction_demand")
 
 
 if __name__ == "__main__":
