@@ -142,3 +142,37 @@ def test_a_speed_outside_the_running_library_is_a_config_error(reference_library
     assert join_at(joins, 1.5, 1).lead == 1
     with pytest.raises(ConfigError, match="speed=3 is outside the running library"):
         join_at(joins, 3.0, 0)
+
+
+def _stance_friction_ratio(tr) -> float:
+    """The largest |F_xy| / F_z of a trajectory's loaded feet."""
+    force = np.asarray(tr.foot_force)
+    fz = force[..., 2]
+    loaded = fz > 50.0
+    return float((np.linalg.norm(force[..., :2], axis=-1)[loaded] / fz[loaded]).max())
+
+
+def test_the_low_friction_turns_keep_inside_their_cone(reference_library, turn_libraries, tmp_path):
+    """conf/library/joined_turn_low_friction_speeds.yaml at 2 m/s: 10 single stances within a
+    friction cone of 0.3 (joined_turn_speeds' entry there rides its 0.6 cone), the middle stances
+    within 0.97 m of leg, feasible on the full body; the check catches a middle stance overreached."""
+    out = tmp_path / "lib"
+    proc = run_cli("library=joined_turn_low_friction_speeds", "library.values=[2.0]", f"library.dir={out}",
+                   f"reference.dir={reference_library}", "output.recording=false", "output.plots=false",
+                   f"hydra.run.dir={tmp_path / 'job'}", timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    low = Library.load(out).entry(0)
+    assert low.meta["segments"][0]["steps"] == 10
+    assert sum(1 for m in low.modes if m.startswith("stance")) == 10, low.modes
+    assert not failures(low), failures(low)
+    assert _stance_friction_ratio(low) <= 0.3 + 1e-6
+    usual = Library.load(turn_libraries["left"]).interpolate(2.0)
+    assert _stance_friction_ratio(usual) > 0.45          # measured 0.60: the cone mu = 0.6 binds
+    slices = low.mode_slices()
+    for sl in slices[1:-1]:
+        feet = np.flatnonzero(low.contact[sl.start])
+        reach = np.linalg.norm(low.p[sl.start:sl.stop, None, :] - low.foot_pos[sl.start:sl.stop][:, feet, :], axis=2)
+        assert reach.max() <= 0.97 + 1e-6
+    broken = dataclasses.replace(low, p=low.p.copy())
+    broken.p[slices[4].start + 2, 2] += 0.3
+    assert "joined_turn[0].inner_leg_length" in failures(broken), failures(broken)

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-import casadi as ca
 import numpy as np
 
 from srbm.gait_join import END_PARAMETERS, END_PREFIX, PARAMETERS
@@ -84,16 +83,6 @@ class JoinedSpeedChange(JoinedTurn):
 
     def end_heading(self, params, h0):
         return h0
-
-    def constrain(self, nlp, ms, params, h0, first) -> None:
-        super().constrain(nlp, ms, params, h0, first)
-        limit = self.opt("inner_leg_length_max")
-        if limit is None:
-            return
-        lengths = [ca.sumsqr(nlp.vars[m].get("p", k) - nlp.vars[m].foot(0)) for m in ms[1:-1] for k in range(nlp.knots)]
-        if not lengths:
-            return
-        nlp.add_at_most(f"{self.kind}[{self.index}].inner_leg_length", ca.vertcat(*lengths), float(limit) ** 2)
 
     def guess_height(self, params) -> float:
         return 0.5 * (float(params["join_z"]) + float(params[END_PREFIX + "join_z"]))

@@ -86,6 +86,11 @@ class JoinedTurn(Turn):
         stance_duration: list[float] = field(default_factory=lambda: [0.2, 0.5])
         min_height: Optional[float] = None  # m, p_z at every knot (ours, as Turn's); None: off
         max_height: Optional[float] = None
+        # m, CoM-to-stance-foot in the stances between the first and the last (whose ends are
+        # running's); None: only the leg_length term's L_max. A slow turn of many steps has the same
+        # need as a speed change (JoinedSpeedChange.Settings): measured, 10 steps within mu = 0.3 at
+        # 0.5 m/s begin a middle stance at full reach, the retargeted CoM 5.6 mm off (tolerance 5 mm)
+        inner_leg_length_max: Optional[float] = None
 
     def __init__(self, index, cfg, robot, first_foot) -> None:
         name = cfg.get("lead", self.Settings.lead)
@@ -129,6 +134,15 @@ class JoinedTurn(Turn):
         h_td = h1 + end.trail_yaw
         nlp.add_equal(f"{tag}.last_touchdown_yaw", -ca.sin(h_td) * axis[0] + ca.cos(h_td) * axis[1])
         self.constrain_height_band(nlp, ms)
+        self.constrain_inner_leg_length(nlp, ms)
+
+    def constrain_inner_leg_length(self, nlp, ms) -> None:
+        """|p - foot| <= inner_leg_length_max at every knot of the stances between the first and
+        the last (none where it is None)."""
+        limit = self.opt("inner_leg_length_max")
+        lengths = [ca.sumsqr(nlp.vars[m].get("p", k) - nlp.vars[m].foot(0)) for m in ms[1:-1] for k in range(nlp.knots)]
+        if limit is not None and lengths:
+            nlp.add_at_most(f"{self.kind}[{self.index}].inner_leg_length", ca.vertcat(*lengths), float(limit) ** 2)
 
     @staticmethod
     def _join_state(nlp, name, mv, k, join: _Join, h) -> None:

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from srbm import rotations
 from srbm.gait_join import FEET, GaitJoin
-from srbm.to.maneuvers.checking import MANEUVER_CHECKS, abs_max
+from srbm.to.maneuvers.checking import MANEUVER_CHECKS, abs_max, positive_part
 from srbm.to.maneuvers.turn_check import TurnCheck, height_band
 
 
@@ -47,4 +49,20 @@ class JoinedTurnCheck(TurnCheck):
         h_td = h1 + end.trail_yaw
         out[f"{tag}.last_touchdown_yaw"] = abs(-math.sin(h_td) * axis[0] + math.cos(h_td) * axis[1])
         out.update(height_band(tr, part))
+        out.update(inner_leg_length(tr, part))
         return out
+
+
+def inner_leg_length(tr, part) -> dict[str, float]:
+    """How far the stances between the first and the last exceed ``inner_leg_length_max`` (m;
+    nothing where it is None)."""
+    limit = part.settings.get("inner_leg_length_max")
+    if limit is None:
+        return {}
+    excess = []
+    for sl in part.slices[1:-1]:
+        knots = np.arange(sl.start, sl.stop)
+        feet = np.flatnonzero(tr.contact[sl.start])
+        lengths = np.linalg.norm(tr.p[knots, None, :] - tr.foot_pos[knots][:, feet, :], axis=2)
+        excess.append(positive_part(lengths - float(limit)))
+    return {f"{part.tag}.inner_leg_length": max(excess, default=0.0)}
