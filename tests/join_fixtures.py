@@ -1,6 +1,6 @@
 """Shared helpers for the tests of joined maneuvers (tests/test_turn_join.py,
 tests/test_speed_change.py): the quantities compared at a join and their tolerances (what they
-mean: tests/test_turn_join.py's docstring), and a retargeted trajectory."""
+mean: tests/test_turn_join.py's docstring), a retargeted trajectory, and the friction a trajectory asks for."""
 
 from __future__ import annotations
 
@@ -28,3 +28,13 @@ def assert_joins(errors: dict) -> None:
     assert start["foot_sites_m"] <= ik.foot_tol_m, start
     for name, tol in END_TOL.items():
         assert errors["end"][name] <= tol, (name, errors["end"])
+
+
+def stance_friction_ratio(tr) -> float:
+    """The largest |F_xy| / F_z of a trajectory's loaded feet (above 50 N): the friction it asks for."""
+    import numpy as np
+
+    force = np.asarray(tr.foot_force)
+    fz = force[..., 2]
+    loaded = fz > 50.0
+    return float((np.linalg.norm(force[..., :2], axis=-1)[loaded] / fz[loaded]).max())

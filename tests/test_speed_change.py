@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from join_fixtures import assert_joins, retargeted
+from join_fixtures import assert_joins, retargeted, stance_friction_ratio
 from srbm.errors import ConfigError
 from srbm.gait_join import END_PARAMETERS, PARAMETERS, GaitJoin, join_errors
+from srbm.library import Library
 from srbm.tasks.maneuver_config import build_problem
 from srbm.to.verify import failures
 
@@ -104,3 +105,23 @@ def test_config_errors_are_one_line(compose, tmp_path):
     proc = run_cli("maneuver=joined_speed_change", "steps=5", f"hydra.run.dir={tmp_path}")
     assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0, proc.stderr
     assert "steps=5 must be even" in proc.stderr
+
+
+def test_the_low_friction_changes_keep_inside_their_cone(reference_library, compose, tmp_path):
+    """conf/library/speed_changes_low_friction.yaml: 2.0 -> 0.5 m/s within a friction cone of 0.3
+    in the same 4 stances (speed_changes.yaml's entry asks for more: measured 0.43), feasible on
+    the full body; env/command=speed_changes_low_friction names its six libraries."""
+    ratios = {}
+    for name in ("speed_changes", "speed_changes_low_friction"):
+        out = tmp_path / name
+        proc = run_cli(f"library={name}", "end_speed=0.5", "library.values=[2.0]", f"library.dir={out}",
+                       f"reference.dir={reference_library}", "output.recording=false", "output.plots=false",
+                       f"hydra.run.dir={tmp_path / ('job_' + name)}", timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        tr = Library.load(out).entry(0)
+        assert len(tr.modes) == 4 and not failures(tr), (tr.modes, failures(tr))
+        ratios[name] = stance_friction_ratio(tr)
+    assert ratios["speed_changes_low_friction"] <= 0.3 + 1e-6 < 0.35 < ratios["speed_changes"], ratios
+    transitions = compose("env/command=speed_changes_low_friction").env.command.transitions
+    assert [t.rsplit("_", 1)[1] for t in transitions] == ["0.5", "1.0", "1.5", "2.0", "2.5", "3.0"]
+    assert all("speed_change_low_friction_to_" in t for t in transitions)

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from join_fixtures import SRBM_TOL, STATE, assert_joins, retargeted
+from join_fixtures import SRBM_TOL, STATE, assert_joins, retargeted, stance_friction_ratio
 from srbm.errors import ConfigError
 from srbm.gait_join import PARAMETERS, GaitJoin, RunningJoins, join_errors
 from srbm.library import Library
@@ -144,14 +144,6 @@ def test_a_speed_outside_the_running_library_is_a_config_error(reference_library
         join_at(joins, 3.0, 0)
 
 
-def _stance_friction_ratio(tr) -> float:
-    """The largest |F_xy| / F_z of a trajectory's loaded feet."""
-    force = np.asarray(tr.foot_force)
-    fz = force[..., 2]
-    loaded = fz > 50.0
-    return float((np.linalg.norm(force[..., :2], axis=-1)[loaded] / fz[loaded]).max())
-
-
 def test_the_low_friction_turns_keep_inside_their_cone(reference_library, turn_libraries, tmp_path):
     """conf/library/joined_turn_low_friction_speeds.yaml at 2 m/s: 10 single stances within a
     friction cone of 0.3 (joined_turn_speeds' entry there rides its 0.6 cone), the middle stances
@@ -165,9 +157,9 @@ def test_the_low_friction_turns_keep_inside_their_cone(reference_library, turn_l
     assert low.meta["segments"][0]["steps"] == 10
     assert sum(1 for m in low.modes if m.startswith("stance")) == 10, low.modes
     assert not failures(low), failures(low)
-    assert _stance_friction_ratio(low) <= 0.3 + 1e-6
+    assert stance_friction_ratio(low) <= 0.3 + 1e-6
     usual = Library.load(turn_libraries["left"]).interpolate(2.0)
-    assert _stance_friction_ratio(usual) > 0.45          # measured 0.60: the cone mu = 0.6 binds
+    assert stance_friction_ratio(usual) > 0.45          # measured 0.60: the cone mu = 0.6 binds
     slices = low.mode_slices()
     for sl in slices[1:-1]:
         feet = np.flatnonzero(low.contact[sl.start])
