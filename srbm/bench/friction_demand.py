@@ -11,11 +11,12 @@ needs). The same ratio is read from the reference's SRBM foot forces at the same
 the reference's foot is in stance. Printed and written: the ratio's median, 95th and 99th
 percentiles and largest value, and the share of stance samples at or above ``--floor`` (default
 0.25, the robustness table's low-friction floor; run at that friction, the share whose foot is
-at the cone, i.e. slides). If the robot asks for much more than its
-reference at ample friction, the low-friction falls come from its tracking, not from the
-reference; if the two match, a reference solved with a tighter friction cone (``robot.mu``)
-is the remedy. The robot's samples are also split into each stance's first (the touch-down,
-within one policy step of it) and the rest, to tell impacts from the stance's own push. OVERRIDEs are the app's (``env/sim=paper`` is the default here).
+at the cone, i.e. slides). The robot's samples are also split into each stance's first (the
+touch-down, within one policy step of it) and the rest, to tell impacts from the stance's own
+push. If the robot asks for much more than its reference at ample friction, the low-friction
+falls come from the robot, not from the reference; if the two match, a reference solved with a
+tighter friction cone (``constraints.friction_cone.mu``) is the remedy. OVERRIDEs are the app's
+(``env/sim=paper`` is the default here).
 
 The forces are the floor's net contact force on each foot at the end of each policy step (one
 MuJoCo step's, not an average over the step), so the statistics sample the stance phases.
