@@ -140,8 +140,10 @@ class JoinedTurn(Turn):
         """|p - foot| <= inner_leg_length_max at every knot of the stances between the first and
         the last (none where it is None)."""
         limit = self.opt("inner_leg_length_max")
+        if limit is None:
+            return
         lengths = [ca.sumsqr(nlp.vars[m].get("p", k) - nlp.vars[m].foot(0)) for m in ms[1:-1] for k in range(nlp.knots)]
-        if limit is not None and lengths:
+        if lengths:
             nlp.add_at_most(f"{self.kind}[{self.index}].inner_leg_length", ca.vertcat(*lengths), float(limit) ** 2)
 
     @staticmethod
