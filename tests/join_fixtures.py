@@ -34,7 +34,7 @@ def stance_friction_ratio(tr) -> float:
     """The largest |F_xy| / F_z of a trajectory's loaded feet (above 50 N): the friction it asks for."""
     import numpy as np
 
+    from srbm.bench.friction_demand import stance_ratios
+
     force = np.asarray(tr.foot_force)
-    fz = force[..., 2]
-    loaded = fz > 50.0
-    return float((np.linalg.norm(force[..., :2], axis=-1)[loaded] / fz[loaded]).max())
+    return float(stance_ratios(force, np.ones(force.shape[:-1], bool), 50.0).max())
