@@ -364,6 +364,21 @@ def test_reference_free_terms():
         (1 + np.exp(-0.5)) / 2, abs=1e-5)
 
 
+
+def test_friction_ratio_term_in_closed_form():
+    """exp(-scale sum of the loaded feet's |F_xy| / F_z above the limit); unloaded feet and
+    flight count nothing, and the config that adds it composes onto the paper's reward."""
+    state = StepState(*[None] * 17)
+    state.foot_grf = np.array([[[30.0, 40.0, 200.0], [0.0, 0.0, 0.0]],      # ratio 0.25, flight
+                               [[0.0, 90.0, 300.0], [12.0, 16.0, 400.0]],   # 0.30 and 0.05
+                               [[10.0, 0.0, 40.0], [0.0, 0.0, 0.0]]])      # 0.25 but below min_force
+    values = REWARD_TERMS.get("friction_ratio")(state, limit=0.2, min_force=50.0, scale=10.0)
+    np.testing.assert_allclose(values, [np.exp(-0.5), np.exp(-1.0), 1.0], rtol=1e-12)
+    from env_fixtures import compose
+    cfg = compose("reference_low_slip")
+    assert set(cfg.reward.terms) == set(compose("reference").reward.terms) | {"friction_ratio"}
+    RewardManager(cfg.reward)
+
 # ---------------------------------------------------------------------- randomization
 DERIVED = {"body_subtreemass", "body_invweight0", "dof_invweight0", "tendon_invweight0", "actuator_acc0",
            "actuator_length0", "tendon_length0", "cam_pos0", "cam_poscom0", "cam_mat0", "light_pos0", "light_poscom0",

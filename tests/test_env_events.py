@@ -88,14 +88,19 @@ def test_a_push_gives_the_robot_force_times_duration_of_momentum():
     assert np.all(np.abs(momentum["free"][:, :2]) < 1e-3)      # no horizontal force on the twin
 
 
+def _push_sim():
+    """A stand-in sim for the push terms: one robot, 25 ms steps, the pelvis as body 1."""
+    return SimpleNamespace(substeps=[50], base=SimpleNamespace(opt=SimpleNamespace(timestep=0.0005)),
+                           datas=[SimpleNamespace(xfrc_applied=np.zeros((2, 6)))], layout=SimpleNamespace(pelvis_body=1))
+
+
 def test_random_pushes_come_at_the_stated_rate_with_their_drawn_impulse():
     """``random_pushes`` on a stand-in sim: about one push per mean_interval after ``after``,
     one at a time, each held for its drawn duration: the wrench integrates to force x duration,
     the force within its range; a new episode (t back to 0) drops a push in progress."""
     from srbm.env.randomization import random_pushes
 
-    sim = SimpleNamespace(substeps=[50], base=SimpleNamespace(opt=SimpleNamespace(timestep=0.0005)),
-                          datas=[SimpleNamespace(xfrc_applied=np.zeros((2, 6)))], layout=SimpleNamespace(pelvis_body=1))
+    sim = _push_sim()
     rng = np.random.default_rng(1)
     step, impulses, current, t = 0.025, [], None, 0.0
     for _ in range(40_000):                                   # 1000 s
@@ -116,3 +121,83 @@ def test_random_pushes_come_at_the_stated_rate_with_their_drawn_impulse():
     np.testing.assert_allclose(impulses[:-1, 2], impulses[:-1, 0] * impulses[:-1, 1], rtol=1e-9)   # the last may run on
     random_pushes(sim, 0, rng, t=0.0, mean_interval=1e9)      # a new episode: nothing left over
     assert sim._random_pushes[0] is None and not sim.datas[0].xfrc_applied.any()
+
+
+def _gait_state(t: float, period: float = 0.8, heading: float = 0.7):
+    """A hand-made reference gait at ``t``: the left foot swings over the first half of each
+    period, the right over the second, a stance of both never; heading ``heading``."""
+    phase = (t / period) % 1.0
+    left_swing = phase < 0.5
+    progress = (phase % 0.5) / 0.5
+    contact = np.array([[not left_swing, left_swing]])
+    swing = np.array([[progress if left_swing else 0.0, 0.0 if left_swing else progress]])
+    return SimpleNamespace(ref={"contact": contact, "swing_progress": swing, "heading": np.array([heading])})
+
+
+def test_swing_pushes_start_late_in_a_swing_towards_the_swinging_foot():
+    """``swing_pushes`` on a stand-in sim and a hand-made gait: every push starts while a foot is
+    in the second half of its swing, goes towards that foot's side of the heading within the
+    spread, integrates to force x duration; about one per mean_interval plus the wait for a late
+    swing; nothing before ``after``, and nothing without a state."""
+    from srbm.env.randomization import swing_pushes
+
+    sim = _push_sim()
+    rng = np.random.default_rng(2)
+    step, heading, pushes, current, t = 0.025, 0.7, [], None, 0.0
+    for _ in range(40_000):                                   # 1000 s
+        state = _gait_state(t, heading=heading)
+        swing_pushes(sim, 0, rng, t=t, state=state, force=[150, 250], duration=[0.05, 0.15], mean_interval=4.0,
+                     after=1.0, swing_progress=[0.5, 1.0], spread_deg=20.0)
+        push = sim._swing_pushes[0][1]
+        f = sim.datas[0].xfrc_applied[1, :2].copy()
+        if push is not None and push is not current:
+            current = push
+            foot = 0 if not state.ref["contact"][0, 0] else 1
+            pushes.append([t, foot, state.ref["swing_progress"][0, foot], np.arctan2(push[3], push[2]),
+                           np.hypot(push[2], push[3]), push[1] - push[0], 0.0])
+        if push is not None:
+            pushes[-1][6] += np.linalg.norm(f) * step
+        else:
+            assert not f.any()
+        t += step
+    pushes = np.array(pushes)
+    assert pushes[:, 0].min() >= 1.0
+    assert np.all(pushes[:, 2] >= 0.5) and np.all(pushes[:, 2] <= 1.0)
+    side = np.where(pushes[:, 1] == 0, 1.0, -1.0)             # the left foot: towards the heading's left
+    off = (pushes[:, 3] - (heading + side * np.pi / 2) + np.pi) % (2 * np.pi) - np.pi
+    assert np.abs(off).max() <= np.radians(20.0) + 1e-9 and np.abs(off).max() > np.radians(15.0)
+    assert 0.3 < np.mean(pushes[:, 1] == 0) < 0.7             # both feet
+    # an armed push waits 0.2 s on average (a late half-swing every 0.4 s) and lasts 0.1 s
+    assert 180 < len(pushes) < 260
+    np.testing.assert_allclose(pushes[:-1, 6], pushes[:-1, 4] * pushes[:-1, 5], rtol=1e-9)
+    swing_pushes(sim, 0, rng, t=0.0, state=None, mean_interval=1e-9)   # a new episode, no state yet
+    assert sim._swing_pushes[0][1] is None and not sim.datas[0].xfrc_applied.any()
+
+
+def test_swing_pushes_read_the_envs_reference():
+    """In the env (``randomization=robust_swing`` with a push armed at every step): a push comes,
+    and at its first step the reference has the foot on the push's side late in its swing."""
+    from env_fixtures import SyntheticProvider, cassie_mjcf, compose
+    from srbm.env import make_env
+
+    cfg = compose("reference", "robust_swing", ["randomization.terms.swing_pushes.params.mean_interval=0.001",
+                                                "randomization.terms.swing_pushes.params.after=0.1",
+                                                "~randomization.terms.pushes", "~randomization.terms.speed_changes",
+                                                "~randomization.terms.terrain"])
+    env = make_env(cfg.env, cfg.reward, cfg.randomization, SyntheticProvider(), mjcf=cassie_mjcf(), num_envs=1, seed=0)
+    env.reset_arrays()
+    pelvis = env.layout.pelvis_body
+    found = []
+    for _ in range(40):
+        ref = env.last_state.ref
+        contact, progress = ref["contact"][0].copy(), ref["swing_progress"][0].copy()
+        env.step_arrays(np.zeros((1, env.num_motors)))
+        f = env.sim.datas[0].xfrc_applied[pelvis, :2].copy()
+        if np.any(f) and not found:
+            found = [contact, progress, f]
+    assert found, "no push in 1 s with one armed at every step"
+    contact, progress, f = found
+    foot = int(np.flatnonzero(~contact.astype(bool))[0])
+    assert 0.5 <= progress[foot] <= 1.0
+    lateral = -np.sin(ref["heading"][0]) * f[0] + np.cos(ref["heading"][0]) * f[1]
+    assert np.sign(lateral) == (1.0 if foot == 0 else -1.0)

@@ -50,10 +50,10 @@ def ratio_stats(ratios: np.ndarray, floor: float) -> dict[str, float]:
 def stance_ratios(force: np.ndarray, stance: np.ndarray, min_force: float) -> np.ndarray:
     """|F_xy| / F_z of the feet of ``force`` (..., 3) in ``stance`` (the same leading shape, bool)
     carrying more than ``min_force`` N upwards."""
-    force = np.asarray(force, dtype=float)
-    fz = force[..., 2]
-    keep = np.asarray(stance, dtype=bool) & (fz > float(min_force))
-    return np.linalg.norm(force[..., :2], axis=-1)[keep] / fz[keep]
+    from srbm.env.rewards import foot_friction_ratio
+
+    ratio, loaded = foot_friction_ratio(force, min_force)
+    return ratio[np.asarray(stance, dtype=bool) & loaded]
 
 
 def measure(checkpoint: str, speeds: list[float], friction: float, episodes: int, steps: int, seed: int,

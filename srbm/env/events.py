@@ -12,7 +12,8 @@ from srbm.registry import Registry
 
 EVENT_TERMS: Registry[Callable[..., None]] = Registry("randomization term")
 MODES = ("startup", "reset", "interval")
-CONTEXT = ("t", "commands", "turns")     # keywords the env passes to the terms that take them
+CONTEXT = ("t", "commands", "turns", "state")   # keywords the env passes to the terms that take them
+# (state: the env's last StepState, its reference at the step's start in state.ref)
 
 
 def step_length(sim, i: int) -> float:

@@ -696,7 +696,7 @@ class LocomotionEnv(EnvBase):
         if self._has_interval_events:
             for i in range(self.num_envs):
                 self.randomization.apply("interval", self.sim, i, self._rngs[i], t=float(self._time[i]),
-                                         commands=self.commands, turns=self.turns)
+                                         commands=self.commands, turns=self.turns, state=self.last_state)
             if self.commands.moving.any() or self._changing.any():
                 self._follow_commands()
         targets = self._action_centre(self, self._time + self.policy_dt) + self.action_scale * action

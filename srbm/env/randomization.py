@@ -32,6 +32,9 @@ the previous draw. What each term changes, exactly:
 * ``random_pushes`` (interval)  training's pushes: after ``after`` s, one starts at a step with
   probability ``step / mean_interval``, force, direction (uniform) and duration drawn, applied
   like ``push``.
+* ``swing_pushes`` (interval)  side pushes late in a swing: armed at random like
+  ``random_pushes``, started when the reference has a foot late in its swing, towards that
+  foot's side (the pushes ``srbm.bench.push_timing`` finds a policy falls to).
 * ``speed_step``, ``speed_changes`` (interval)  changes of the commanded speed mid-episode:
   :mod:`srbm.env.commands`.
 * ``terrain`` (reset)  bumps and a step in a height-field floor: :mod:`srbm.env.terrain`.
@@ -144,6 +147,32 @@ def push(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, force: float 
         wrench[1] = scale * np.sin(angle)
 
 
+def _draw_push(rng: np.random.Generator, start: float, angle: float, force, duration) -> tuple:
+    """A push from ``start`` towards ``angle`` (rad): (start, end, force x, force y), its force
+    and duration drawn uniform in ``force`` and ``duration``."""
+    magnitude = _uniform(rng, force)
+    return (start, start + _uniform(rng, duration), magnitude * np.cos(angle), magnitude * np.sin(angle))
+
+
+def _live_push(current, start: float):
+    """``current`` if it is still on at ``start``; None when it is over or left from an earlier
+    episode (its start after ``start``)."""
+    if current is not None and (current[0] > start or current[1] <= start):
+        return None
+    return current
+
+
+def _hold_push(sim, i: int, current, start: float, end: float) -> None:
+    """Robot ``i``'s pelvis wrench over the step [start, end) for the push ``current`` (its start
+    and end times, force x and y; None: no push): the step's mean force, as ``push`` holds it."""
+    wrench = sim.datas[i].xfrc_applied[sim.layout.pelvis_body]
+    wrench[:] = 0.0
+    if current is not None:
+        overlap = max(0.0, min(end, current[1]) - max(start, current[0]))
+        wrench[0] = current[2] * overlap / (end - start)
+        wrench[1] = current[3] * overlap / (end - start)
+
+
 @EVENT_TERMS.register("random_pushes")
 def random_pushes(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, force=(50.0, 250.0),
                   duration=(0.05, 0.2), mean_interval: float = 3.0, after: float = 1.0) -> None:
@@ -153,20 +182,46 @@ def random_pushes(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, forc
     step = step_length(sim, i)
     start, end = float(t), float(t) + step
     pushes = sim.__dict__.setdefault("_random_pushes", {})
-    current = pushes.get(i)
-    if current is not None and (current[0] > start or current[1] <= start):
-        current = None                            # over, or left from an earlier episode
+    current = _live_push(pushes.get(i), start)
     if current is None and start >= float(after) and rng.uniform() < step / float(mean_interval):
-        angle = rng.uniform(0.0, 2 * np.pi)
-        magnitude = _uniform(rng, force)
-        current = (start, start + _uniform(rng, duration), magnitude * np.cos(angle), magnitude * np.sin(angle))
+        current = _draw_push(rng, start, rng.uniform(0.0, 2 * np.pi), force, duration)
     pushes[i] = current
-    wrench = sim.datas[i].xfrc_applied[sim.layout.pelvis_body]
-    wrench[:] = 0.0
-    if current is not None:
-        overlap = max(0.0, min(end, current[1]) - max(start, current[0]))
-        wrench[0] = current[2] * overlap / step
-        wrench[1] = current[3] * overlap / step
+    _hold_push(sim, i, current, start, end)
+
+
+@EVENT_TERMS.register("swing_pushes")
+def swing_pushes(sim, i: int, rng: np.random.Generator, *, t: float = 0.0, state=None, force=(150.0, 250.0),
+                 duration=(0.05, 0.15), mean_interval: float = 3.0, after: float = 1.0,
+                 swing_progress=(0.5, 1.0), spread_deg: float = 30.0) -> None:
+    """Side pushes late in a swing (mode ``interval``), the case ``srbm.bench.push_timing`` finds
+    fatal: after ``after`` s a push is armed at a step with probability ``step / mean_interval``,
+    and it starts at the first step where the reference has one foot in the air with its swing
+    progress (0 at lift-off, 1 at touch-down) in ``swing_progress``. It pushes towards that foot's
+    side: the reference heading's left (+90°) for the left foot, right (-90°) for the right,
+    turned by a uniform ±``spread_deg``; force and duration drawn as ``random_pushes`` draws them,
+    applied like ``push``. One at a time; ``state`` is the env's last step (its ``ref``)."""
+    step = step_length(sim, i)
+    start, end = float(t), float(t) + step
+    pushes = sim.__dict__.setdefault("_swing_pushes", {})
+    armed, current = pushes.get(i, (None, None))
+    if armed is not None and armed > start:
+        armed = None                              # armed in an earlier episode
+    current = _live_push(current, start)
+    if armed is None and current is None and start >= float(after) and rng.uniform() < step / float(mean_interval):
+        armed = start
+    if armed is not None and current is None and state is not None:
+        contact = np.asarray(state.ref["contact"][i], bool)
+        progress = np.asarray(state.ref["swing_progress"][i], float)
+        lo, hi = float(swing_progress[0]), float(swing_progress[1])
+        late = [k for k in (0, 1) if not contact[k] and contact[1 - k] and lo <= progress[k] <= hi]
+        if late:
+            side = 1.0 if late[0] == 0 else -1.0  # left foot: towards the left
+            heading = float(state.ref["heading"][i]) if "heading" in state.ref else 0.0
+            angle = heading + side * np.pi / 2 + np.radians(rng.uniform(-float(spread_deg), float(spread_deg)))
+            current = _draw_push(rng, start, angle, force, duration)
+            armed = None
+    pushes[i] = (armed, current)
+    _hold_push(sim, i, current, start, end)
 
 
 def friction_geoms(model, floor: int) -> np.ndarray:

@@ -33,6 +33,12 @@ the rotation between two orientations):
   the reference path (:mod:`srbm.env.path`; the world y of a running reference's CoM)
 * ``joint_velocity``         mean_joints exp(-scale |qdot_j|) (hip roll, hip yaw)
 
+Beyond the paper (issue 23):
+
+* ``friction_ratio``         exp(-scale sum_feet max(0, |F_xy| / F_z - limit)) over the feet carrying
+  more than ``min_force`` N: a stance that asks the floor for less friction than ``limit``
+  (the ratio ``srbm.bench.friction_demand`` measures); 1 in flight
+
 Reference-free terms (periodic reward composition, Siekmann et al. 2021), on the clock phase:
 
 * ``periodic_foot_force``    mean_feet exp(-force_scale E[I_swing,f(phase)] |F_f|)
@@ -156,6 +162,22 @@ def foot_height(state: StepState, height: float = 0.15, scale: float = 1.0) -> n
 def lateral_drift(state: StepState, deadband: float = 0.2, scale: float = 15.0) -> np.ndarray:
     y = lateral_offset(state)
     return np.where(np.abs(y) < deadband, 1.0, np.exp(-np.abs(scale * y)))
+
+
+def foot_friction_ratio(force: np.ndarray, min_force: float) -> tuple[np.ndarray, np.ndarray]:
+    """|F_xy| / F_z of each foot force in ``force`` (..., 3), and which feet carry more than
+    ``min_force`` N upwards (the ratio is only meaningful there)."""
+    force = np.asarray(force, dtype=float)
+    fz = force[..., 2]
+    loaded = fz > float(min_force)
+    return np.linalg.norm(force[..., :2], axis=-1) / np.where(loaded, fz, 1.0), loaded
+
+
+@REWARD_TERMS.register("friction_ratio")
+def friction_ratio(state: StepState, limit: float = 0.2, min_force: float = 50.0, scale: float = 10.0) -> np.ndarray:
+    ratio, loaded = foot_friction_ratio(state.foot_grf, min_force)
+    excess = np.where(loaded, np.maximum(ratio - float(limit), 0.0), 0.0).sum(axis=1)
+    return np.exp(-float(scale) * excess)
 
 
 @REWARD_TERMS.register("joint_velocity")
