@@ -86,10 +86,16 @@ def turn_libraries(reference_library, tmp_path_factory) -> dict[str, str]:
     """The joined +90° and -90° turn libraries (conf/library/joined_turn*_speeds.yaml) at 1.5 and
     2.0 m/s, joined to the session's running library: ``env.turns.libraries``' names (left, right)
     -> directory."""
-    root = tmp_path_factory.mktemp("turns")
+    return _build_turn_libraries(reference_library, tmp_path_factory.mktemp("turns"), "[1.5,2.0]",
+                                 left="joined_turn_speeds", right="joined_turn_right_speeds")
+
+
+def _build_turn_libraries(reference_library: Path, root: Path, values: str, **names: str) -> dict[str, str]:
+    """Each of ``names`` (side -> library config) built at ``values`` under ``root``, joined to
+    the session's running library: side -> directory."""
     out = {}
-    for side, name in (("left", "joined_turn_speeds"), ("right", "joined_turn_right_speeds")):
-        proc = run_cli(f"library={name}", "library.values=[1.5,2.0]", f"library.dir={root / name}",
+    for side, name in names.items():
+        proc = run_cli(f"library={name}", f"library.values={values}", f"library.dir={root / name}",
                        f"reference.dir={reference_library}", "output.recording=false", "output.plots=false",
                        f"hydra.run.dir={root / ('job_' + name)}", timeout=600)
         assert proc.returncode == 0, proc.stderr[-3000:]
@@ -112,3 +118,12 @@ def speed_change_libraries(reference_library, tmp_path_factory) -> list[str]:
         assert proc.returncode == 0, proc.stderr[-3000:]
         out.append(str(root / name))
     return out
+
+
+@pytest.fixture(scope="session")
+def low_friction_turn_libraries(reference_library, tmp_path_factory) -> dict[str, str]:
+    """The joined +90° and -90° turns solved within mu = 0.3 (conf/library/joined_turn_low_friction*
+    _speeds.yaml), the ones the published turn policy trained on, at 1.5 m/s, joined to the
+    session's running library: ``env.turns.libraries``' names (left, right) -> directory."""
+    return _build_turn_libraries(reference_library, tmp_path_factory.mktemp("low_friction_turns"), "[1.5]",
+                                 left="joined_turn_low_friction_speeds", right="joined_turn_low_friction_right_speeds")

@@ -58,10 +58,10 @@ def test_a_training_respects_rerun_off(reference_library, tmp_path, monkeypatch)
 
 
 @pytest.mark.parametrize("name", ["run_reference", "run_reference_free", "run_reference_ff_paper", "run_reference_paper",
-                                  "run_robust"])
+                                  "run_robust", "run_turn"])
 def test_the_committed_running_policies_load_without_pickle_and_run(name, reference_library, tmp_path):
     """policies/*.pt stay loadable by the code (weights only), and the running policies (the
-    reference-tracking one, fig. 7's arms and the robust fine-tune) still run: randomized episodes at
+    reference-tracking one, fig. 7's arms, the robust and the turn fine-tunes) still run: randomized episodes at
     1 m/s on the paper's simulation setting last every step asked, near the commanded speed."""
     state = torch.load(REPO / "policies" / f"{name}.pt", map_location="cpu", weights_only=True)
     assert state["published"]["env_steps"] > 1_000_000, name
